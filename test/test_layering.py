@@ -44,3 +44,20 @@ def test_rclpy_only_in_the_ros_layer():
             continue
         text = path.read_text()
         assert "import rclpy" not in text and "from rclpy" not in text, path
+
+
+ROS_ONLY = ("rclpy", "rocker_bogie_msgs", "std_msgs", "sensor_msgs", "nav_msgs", "geometry_msgs", "diagnostic_msgs")
+
+
+@pytest.mark.parametrize("path", sorted((PACKAGE / "hal").rglob("*.py")) + sorted((PACKAGE / "analysis").rglob("*.py")),
+                         ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_hal_and_analysis_import_no_ros(path: Path):
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names = [node.module]
+        else:
+            continue
+        for name in names:
+            assert name.split(".")[0] not in ROS_ONLY, f"{path.name} imports {name}"
