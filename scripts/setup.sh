@@ -55,7 +55,7 @@ if ! stamp_ok msgs "$msgs"; then
   rm -f "$VENV/.stamp-pkg"
 fi
 
-pkg=$(digest setup.py setup.cfg package.xml $(find rocker_bogie_sim config resource scripts/lib -type f -not -name '*.pyc' | sort))
+pkg=$(digest setup.py setup.cfg package.xml $(find rocker_bogie_sim config resource scripts/lib launch -type f -not -name '*.pyc' | sort))
 if ! stamp_ok pkg "$pkg"; then
   log "installing rocker_bogie_sim into $VENV"
   "$VPY" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation --force-reinstall . >/dev/null

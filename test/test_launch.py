@@ -1,0 +1,43 @@
+"""The launch file (for ROS installs; launch_ros is not on PyPI) names real executables and parameters."""
+
+from __future__ import annotations
+
+import ast
+
+from .conftest import REPO
+
+LAUNCH = REPO / "launch" / "rover.launch.py"
+
+
+def _node_calls() -> list[ast.Call]:
+    tree = ast.parse(LAUNCH.read_text())
+    return [n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", None) == "Node"]
+
+
+def _kw(call: ast.Call, name: str) -> ast.expr:
+    return next(k.value for k in call.keywords if k.arg == name)
+
+
+def test_launch_nodes_are_installed_executables():
+    calls = _node_calls()
+    assert len(calls) >= 2
+    for call in calls:
+        exe = _kw(call, "executable")
+        assert isinstance(exe, ast.Constant)
+        assert (REPO / "scripts" / "lib" / exe.value).is_file(), f"no executable {exe.value}"
+        pkg = _kw(call, "package")
+        assert isinstance(pkg, ast.Constant) and pkg.value == "rocker_bogie_sim"
+
+
+def test_launch_parameters_are_declared_by_the_plant():
+    text = (REPO / "rocker_bogie_sim" / "ros" / "plant_node.py").read_text()
+    plant = next(c for c in _node_calls() if getattr(_kw(c, "executable"), "value", "") == "plant")
+    overrides = [d for d in ast.walk(_kw(plant, "parameters")) if isinstance(d, ast.Dict)]
+    keys = [k.value for d in overrides for k in d.keys if isinstance(k, ast.Constant)]
+    assert keys, "the plant gets no parameter overrides"
+    for key in keys:
+        assert f'"{key}"' in text, f"plant declares no parameter {key}"
+
+
+def test_launch_file_is_installed():
+    assert 'glob("launch/*.launch.py")' in (REPO / "setup.py").read_text()
