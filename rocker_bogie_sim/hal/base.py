@@ -171,6 +171,10 @@ class Backend(ABC):
         """Put a simulated rover back at its start; hardware backends refuse (LifecycleError)."""
         raise LifecycleError(f"backend '{self.name}' cannot be reset")
 
+    def healthy(self) -> bool:
+        """False when a simulated state has gone non-finite (the node then resets); hardware: True."""
+        return True
+
     @property
     def time_s(self) -> float:
         """The backend's clock (simulated seconds for sim, monotonic seconds for hardware)."""
