@@ -1,3 +1,7 @@
-# Contact forces of every wheel, stamped with the simulation time.
+# Contact forces of every wheel, stamped with the simulation time (sim) or the time of the
+# controllers' feedback (hardware backends).
 std_msgs/Header header
+# False: the simulated plant's contact forces. True: estimates from the motor currents and the
+# quasi-static model of the measured pose (hardware backends; slip is then unknown, NaN).
+bool estimated
 WheelContact[] wheels
