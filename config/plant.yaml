@@ -2,11 +2,21 @@
 plant:
   ros__parameters:
     rover_config: ""              # '' = the installed config/rover.yaml
-    terrain: "flat"
-    x_rear_m: 0.0
-    physics_rate_hz: 1000.0
+    backend: "sim"                # sim (bond-graph plant) | vesc | odrive | an entry point of rocker_bogie_sim.backends
     publish_rate_hz: 100.0
     command_timeout_s: 0.5
     voltage_limit: 12.0
-    backend: "sim"
+    # sim backend only
+    terrain: "flat"
+    x_rear_m: 0.0
+    physics_rate_hz: 1000.0
     real_time_factor: 1.0
+    # hardware backends only: the motor controllers on the CAN bus
+    can:
+      interface: "socketcan"      # python-can interface (socketcan, virtual, udp_multicast, ...)
+      channel: "can0"
+      bitrate: 500000
+      ids: [1, 2, 3]              # controller ids of the front, middle and rear wheels
+      feedback_timeout_s: 0.2     # fault when a wheel's feedback is older than this
+      angle_sensor_id: -1         # CAN id of the rocker/bogie angle sensor; -1 = none
+      send_rate_hz: 100.0
