@@ -1,5 +1,5 @@
-# Contact forces of every wheel, stamped with the simulation time (sim) or the time of the
-# controllers' feedback (hardware backends).
+# Contact forces of every wheel, stamped with the simulation time (sim) or the wall-clock time of
+# the tick that read the controllers (hardware backends).
 std_msgs/Header header
 # False: the simulated plant's contact forces. True: estimates from the motor currents and the
 # quasi-static model of the measured pose (hardware backends; slip is then unknown, NaN).

@@ -184,6 +184,9 @@ def estimate_contacts(params: RoverParams, currents_a: Sequence[float], wheel_sp
         for k, v in enumerate(values):
             if not math.isfinite(v):
                 raise ValueError(f"{field_name}[{k}] ({WHEEL_ORDER[k]}) = {v} is not finite")
+    for field_name, angle in (("rocker_rad", rocker_rad), ("bogie_rad", bogie_rad)):
+        if angle is not None and not math.isfinite(angle):
+            raise ValueError(f"{field_name} = {angle} is not finite")
     settled = measured_pose(params, rocker_rad, bogie_rad)
     drive = np.array([drive_force_n(i, w, params) for i, w in zip(currents_a, wheel_speeds_rad_s, strict=True)])
     rolling = np.array([rolling_coefficient(w, params) for w in wheel_speeds_rad_s])

@@ -541,15 +541,23 @@ class PlantNode(Node):
         self.pub_joints.publish(js)
         speeds = [w.velocity_rad_s for w in fb.wheels]
         currents = [w.current_a for w in fb.wheels]
+        pitch = fb.rocker_rad if fb.rocker_rad is not None and math.isfinite(fb.rocker_rad) else None
+        rate = fb.rocker_rate_rad_s if fb.rocker_rate_rad_s is not None and math.isfinite(fb.rocker_rate_rad_s) \
+            else None
         finite = all(math.isfinite(v) for v in speeds + currents)
-        if finite:
+        if finite and (self._odometry is None or fb.t_s >= self._odometry.t_s):
             self._odometry = integrate_odometry(self._odometry, fb.t_s, speeds, self.params.wheel_radius_m,
-                                                fb.rocker_rad, fb.rocker_rate_rad_s)
+                                                pitch, rate)
         if self._odometry is not None:
             o = self._odometry
             self._publish_odometry(stamp, o.x_m, o.z_m, o.pitch_rad, o.speed_m_s, 0.0, o.pitch_rate_rad_s)
+        est = None
         if finite:
-            est = estimate_contacts(self.params, currents, speeds, fb.rocker_rad, fb.bogie_rad)
+            try:
+                est = estimate_contacts(self.params, currents, speeds, fb.rocker_rad, fb.bogie_rad)
+            except ValueError as exc:  # a non-finite angle, a pose the model cannot hold
+                self.get_logger().warning(f"no contact-force estimate: {exc}", throttle_duration_sec=5.0)
+        if est is not None:
             cf = ContactForces(estimated=True)
             cf.header.stamp = stamp
             cf.header.frame_id = "odom"

@@ -153,6 +153,8 @@ def test_estimates_from_the_sim_backends_readings_match_its_contact_forces(param
 def test_bad_readings_are_one_line_errors(params, currents, speeds, match):
     with pytest.raises(ValueError, match=match):
         estimate_contacts(params, currents, speeds)
+    with pytest.raises(ValueError, match=r"^rocker_rad = nan is not finite$"):
+        estimate_contacts(params, [0.0] * 3, STANDING, rocker_rad=math.nan)
 
 
 # ----------------------------------------------------------------- odometry
