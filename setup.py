@@ -16,6 +16,7 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.csv")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/config/terrains", glob("config/terrains/*.csv")),
+        (f"share/{PACKAGE}/config/can", glob("config/can/*.dbc")),
         # ros2 run looks in <prefix>/lib/<package>/; pip ignores setup.cfg's
         # install_scripts, so the executables are installed there explicitly.
         (f"lib/{PACKAGE}", glob("scripts/lib/*")),

@@ -67,6 +67,17 @@ class MotorParams:
     gear_ratio: float
     gear_efficiency: float
     nominal_voltage_v: float
+    # Magnet pole pairs, for the ERPM a VESC reports (brushed DC: 1, the firmware's convention).
+    pole_pairs: int = 1
+
+
+@dataclass(frozen=True)
+class CanParams:
+    """What the CAN motor controllers and their emulator need beyond the motor (SI units)."""
+
+    supply_voltage_v: float = 24.0  # battery voltage the controllers see (the emulator's V_in)
+    min_bus_voltage_v: float = 12.0  # below this a CAN backend faults (no duty can reach the command)
+    max_duty: float = 0.95  # VESC duty-cycle limit (|duty| <= max_duty)
 
 
 @dataclass(frozen=True)
@@ -98,6 +109,7 @@ class RoverParams:
     ground: GroundParams
     links: LinkParams
     wheel_inertia_kg_m2: float
+    can: CanParams = CanParams()
 
     @property
     def weight_n(self) -> float:
@@ -159,7 +171,7 @@ def params_from_dict(tree: Mapping[str, Any]) -> RoverParams:
     if not isinstance(tree, Mapping):
         raise ConfigError("rover config must be a mapping of sections (geometry, wheel, body, ...)")
     _check_keys(tree, "", {"geometry", "wheel", "body", "joint_limits", "gravity_m_s2", "motor", "wheel_dynamics",
-                           "links", "ground"})
+                           "links", "ground", "can"})
     for section in ("geometry", "wheel", "body", "joint_limits", "motor", "wheel_dynamics", "links", "ground"):
         sub = _get(tree, section)
         if not isinstance(sub, Mapping):
@@ -176,8 +188,9 @@ def params_from_dict(tree: Mapping[str, Any]) -> RoverParams:
     part = _get(tree, "motor.part")
     if not isinstance(part, str):
         raise ConfigError(f"config field 'motor.part' must be a string, got {part!r}")
-    motor = MotorParams(part=part, **{k: _number(tree, f"motor.{k}", positive=True)
-                                      for k in MotorParams.__dataclass_fields__ if k != "part"})
+    motor = MotorParams(part=part, pole_pairs=_pole_pairs(tree),
+                        **{k: _number(tree, f"motor.{k}", positive=True)
+                           for k in MotorParams.__dataclass_fields__ if k not in ("part", "pole_pairs")})
     if motor.gear_efficiency > 1.0:
         raise ConfigError(f"config field 'motor.gear_efficiency' must be in (0, 1], got {motor.gear_efficiency}")
     ground = GroundParams(**{k: _number(tree, f"ground.{k}", positive=k != "rolling_resistance")
@@ -203,9 +216,37 @@ def params_from_dict(tree: Mapping[str, Any]) -> RoverParams:
         ground=ground,
         links=links,
         wheel_inertia_kg_m2=_number(tree, "wheel_dynamics.inertia_kg_m2", positive=True),
+        can=_can_params(tree),
     )
     validate(params)
     return params
+
+
+def _pole_pairs(tree: Mapping[str, Any]) -> int:
+    """``motor.pole_pairs``: optional (default 1), a whole number 1 ... 100."""
+    value = tree["motor"].get("pole_pairs", 1)
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 100:
+        raise ConfigError(f"config field 'motor.pole_pairs' must be a whole number 1 ... 100, got {value!r}")
+    return value
+
+
+def _can_params(tree: Mapping[str, Any]) -> CanParams:
+    """The optional ``can`` section (defaults from :class:`CanParams`)."""
+    if "can" not in tree:
+        return CanParams()
+    if not isinstance(tree["can"], Mapping):
+        raise ConfigError("config field 'can' must be a mapping")
+    _check_keys(tree["can"], "can", set(CanParams.__dataclass_fields__))
+    defaults = CanParams()
+    values = {k: _number(tree, f"can.{k}", positive=True) if k in tree["can"] else getattr(defaults, k)
+              for k in CanParams.__dataclass_fields__}
+    can = CanParams(**values)
+    if can.max_duty > 1.0:
+        raise ConfigError(f"config field 'can.max_duty' must be in (0, 1], got {can.max_duty}")
+    if can.min_bus_voltage_v >= can.supply_voltage_v:
+        raise ConfigError(f"config field 'can.min_bus_voltage_v' ({can.min_bus_voltage_v}) must be below "
+                          f"can.supply_voltage_v ({can.supply_voltage_v})")
+    return can
 
 
 def validate(p: RoverParams) -> None:

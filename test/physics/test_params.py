@@ -85,3 +85,28 @@ def test_corrupt_and_missing_files(tmp_path: Path):
     empty.write_text("")
     with pytest.raises(ConfigError, match="must be a mapping"):
         load_params(empty)
+
+
+def test_motor_pole_pairs_and_can_section(params):
+    assert params.motor.pole_pairs == 1  # brushed DC: the VESC counts one pole pair
+    assert params.can.min_bus_voltage_v < params.can.supply_voltage_v
+    assert 0.0 < params.can.max_duty <= 1.0
+    tree = _tree()
+    del tree["can"], tree["motor"]["pole_pairs"]
+    defaults = params_from_dict(tree)  # both optional
+    assert defaults.motor.pole_pairs == 1 and defaults.can.max_duty == 0.95
+
+
+@pytest.mark.parametrize(("section", "leaf", "value", "match"), [
+    ("motor", "pole_pairs", 0, "motor.pole_pairs' must be a whole number"),
+    ("motor", "pole_pairs", 2.5, "motor.pole_pairs' must be a whole number"),
+    ("can", "max_duty", 1.2, r"can.max_duty' must be in \(0, 1\]"),
+    ("can", "min_bus_voltage_v", 30.0, "can.min_bus_voltage_v' .* must be below"),
+    ("can", "supply_voltage_v", -1.0, "can.supply_voltage_v' must be > 0"),
+    ("can", "bitrate", 500000, r"unknown config field 'can\.bitrate'"),
+])
+def test_bad_can_fields_are_named(section, leaf, value, match):
+    tree = copy.deepcopy(_tree())
+    tree[section][leaf] = value
+    with pytest.raises(ConfigError, match=match):
+        params_from_dict(tree)

@@ -1,0 +1,198 @@
+"""ODrive CAN Simple frames, firmware 0.6.x, as in config/can/odrive.dbc.
+
+11-bit ids: ``arbitration_id = node_id << 5 | cmd_id`` (node 0 ... 63); payloads little-endian.
+Torques in these frames are at the wheel (the ODrive's torque_constant set to k_t x gear x efficiency);
+positions and velocities are of the motor (the encoder is on the motor shaft), in turns.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+
+from .can_frames import FrameError, check_length
+
+HEARTBEAT = 0x001
+ESTOP = 0x002
+GET_ERROR = 0x003
+SET_AXIS_STATE = 0x007
+GET_ENCODER_ESTIMATES = 0x009
+SET_CONTROLLER_MODE = 0x00B
+SET_INPUT_VEL = 0x00D
+SET_INPUT_TORQUE = 0x00E
+GET_IQ = 0x014
+GET_BUS_VOLTAGE_CURRENT = 0x017
+CLEAR_ERRORS = 0x018
+GET_TORQUES = 0x01C
+COMMANDS = (ESTOP, SET_AXIS_STATE, SET_CONTROLLER_MODE, SET_INPUT_VEL, SET_INPUT_TORQUE, CLEAR_ERRORS)
+FEEDBACK = (HEARTBEAT, GET_ERROR, GET_ENCODER_ESTIMATES, GET_IQ, GET_BUS_VOLTAGE_CURRENT, GET_TORQUES)
+MAX_NODE_ID = 63
+
+AXIS_STATE_IDLE = 1
+AXIS_STATE_CLOSED_LOOP_CONTROL = 8
+CONTROL_MODE_TORQUE = 1
+CONTROL_MODE_VELOCITY = 2
+INPUT_MODE_PASSTHROUGH = 1
+
+# ODriveError bits (firmware 0.6), for messages.
+ERRORS = {
+    0x1: "INITIALIZING", 0x2: "SYSTEM_LEVEL", 0x4: "TIMING_ERROR", 0x8: "MISSING_ESTIMATE", 0x10: "BAD_CONFIG",
+    0x20: "DRV_FAULT", 0x40: "MISSING_INPUT", 0x100: "DC_BUS_OVER_VOLTAGE", 0x200: "DC_BUS_UNDER_VOLTAGE",
+    0x400: "DC_BUS_OVER_CURRENT", 0x800: "DC_BUS_OVER_REGEN_CURRENT", 0x1000: "CURRENT_LIMIT_VIOLATION",
+    0x2000: "MOTOR_OVER_TEMP", 0x4000: "INVERTER_OVER_TEMP", 0x8000: "VELOCITY_LIMIT_VIOLATION",
+    0x10000: "POSITION_LIMIT_VIOLATION", 0x1000000: "WATCHDOG_TIMER_EXPIRED", 0x2000000: "ESTOP_REQUESTED",
+    0x4000000: "SPINOUT_DETECTED", 0x8000000: "BRAKE_RESISTOR_DISARMED", 0x10000000: "THERMISTOR_DISCONNECTED",
+    0x40000000: "CALIBRATION_ERROR",
+}
+ERROR_DRV_FAULT = 0x20
+ERROR_DC_BUS_UNDER_VOLTAGE = 0x200
+ERROR_ESTOP_REQUESTED = 0x2000000
+
+_FF = struct.Struct("<ff")
+_F = struct.Struct("<f")
+_U32 = struct.Struct("<I")
+_UU = struct.Struct("<II")
+_HEARTBEAT = struct.Struct("<IBBBx")
+
+
+def arbitration_id(node_id: int, cmd_id: int) -> int:
+    return ((node_id & 0x3F) << 5) | (cmd_id & 0x1F)
+
+
+def split_id(arbitration_id: int) -> tuple[int, int]:
+    """(node_id, cmd_id) of an 11-bit ODrive id."""
+    return (arbitration_id >> 5) & 0x3F, arbitration_id & 0x1F
+
+
+def error_names(bits: int) -> str:
+    names = [name for bit, name in ERRORS.items() if bits & bit]
+    unknown = bits & ~sum(ERRORS)
+    if unknown:
+        names.append(f"0x{unknown:x}")
+    return "|".join(names) if names else "none"
+
+
+def _finite_f32(name: str, *values: float) -> None:
+    for v in values:
+        if not math.isfinite(v) or abs(v) > 3.4e38:
+            raise FrameError(f"{name} = {v} is not a finite float32")
+
+
+def _pair(name: str, data: bytes) -> tuple[float, float]:
+    check_length(name, data, 8)
+    a, b = _FF.unpack_from(data)
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise FrameError(f"{name}: value is not finite ({a}, {b})")
+    return float(a), float(b)
+
+
+def encode_pair(name: str, a: float, b: float) -> bytes:
+    _finite_f32(name, a, b)
+    return _FF.pack(a, b)
+
+
+@dataclass(frozen=True)
+class Heartbeat:
+    axis_error: int
+    axis_state: int
+    procedure_result: int = 0
+    trajectory_done: bool = False
+
+
+def encode_heartbeat(h: Heartbeat) -> bytes:
+    return _HEARTBEAT.pack(h.axis_error & 0xFFFFFFFF, h.axis_state & 0xFF, h.procedure_result & 0xFF,
+                           1 if h.trajectory_done else 0)
+
+
+def decode_heartbeat(data: bytes) -> Heartbeat:
+    check_length("Heartbeat", data, 7)
+    err, state, result, done = struct.unpack_from("<IBBB", data)
+    return Heartbeat(int(err), int(state), int(result), bool(done & 1))
+
+
+def encode_set_axis_state(state: int) -> bytes:
+    return _U32.pack(state)
+
+
+def decode_set_axis_state(data: bytes) -> int:
+    check_length("Set_Axis_State", data, 4)
+    return int(_U32.unpack_from(data)[0])
+
+
+def encode_set_controller_mode(control_mode: int, input_mode: int) -> bytes:
+    return _UU.pack(control_mode, input_mode)
+
+
+def decode_set_controller_mode(data: bytes) -> tuple[int, int]:
+    check_length("Set_Controller_Mode", data, 8)
+    a, b = _UU.unpack_from(data)
+    return int(a), int(b)
+
+
+def encode_set_input_vel(vel_rev_s: float, torque_ff_nm: float) -> bytes:
+    return encode_pair("Set_Input_Vel", vel_rev_s, torque_ff_nm)
+
+
+def decode_set_input_vel(data: bytes) -> tuple[float, float]:
+    return _pair("Set_Input_Vel", data)
+
+
+def encode_set_input_torque(torque_nm: float) -> bytes:
+    _finite_f32("Set_Input_Torque torque", torque_nm)
+    return _F.pack(torque_nm)
+
+
+def decode_set_input_torque(data: bytes) -> float:
+    check_length("Set_Input_Torque", data, 4)
+    (value,) = _F.unpack_from(data)
+    if not math.isfinite(value):
+        raise FrameError(f"Set_Input_Torque: torque is not finite ({value})")
+    return float(value)
+
+
+def encode_clear_errors(identify: int = 0) -> bytes:
+    return bytes([identify & 0xFF])
+
+
+def encode_get_error(active_errors: int, disarm_reason: int) -> bytes:
+    return _UU.pack(active_errors & 0xFFFFFFFF, disarm_reason & 0xFFFFFFFF)
+
+
+def decode_get_error(data: bytes) -> tuple[int, int]:
+    check_length("Get_Error", data, 8)
+    a, b = _UU.unpack_from(data)
+    return int(a), int(b)
+
+
+def encode_encoder_estimates(pos_rev: float, vel_rev_s: float) -> bytes:
+    return encode_pair("Get_Encoder_Estimates", pos_rev, vel_rev_s)
+
+
+def decode_encoder_estimates(data: bytes) -> tuple[float, float]:
+    """(pos [rev], vel [rev/s]) of the motor."""
+    return _pair("Get_Encoder_Estimates", data)
+
+
+def encode_iq(setpoint_a: float, measured_a: float) -> bytes:
+    return encode_pair("Get_Iq", setpoint_a, measured_a)
+
+
+def decode_iq(data: bytes) -> tuple[float, float]:
+    return _pair("Get_Iq", data)
+
+
+def encode_bus_voltage_current(voltage_v: float, current_a: float) -> bytes:
+    return encode_pair("Get_Bus_Voltage_Current", voltage_v, current_a)
+
+
+def decode_bus_voltage_current(data: bytes) -> tuple[float, float]:
+    return _pair("Get_Bus_Voltage_Current", data)
+
+
+def encode_torques(target_nm: float, estimate_nm: float) -> bytes:
+    return encode_pair("Get_Torques", target_nm, estimate_nm)
+
+
+def decode_torques(data: bytes) -> tuple[float, float]:
+    return _pair("Get_Torques", data)
