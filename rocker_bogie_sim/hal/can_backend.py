@@ -1,0 +1,414 @@
+"""What the VESC and ODrive backends share: options, the python-can bus, safe sending, feedback age.
+
+* Options (keys exactly, as the plant node passes them): ``interface``, ``channel``, ``bitrate``,
+  ``ids`` (one controller id per wheel, front, middle, rear), ``feedback_timeout_s`` (0.2),
+  ``angle_sensor_id`` (-1: none), ``send_rate_hz`` (the highest command rate).
+* Sending: only to the configured ids (anything else is refused before it reaches the bus); at most
+  ``send_rate_hz`` command ticks a second (a token bucket two ticks deep; a command that has to wait
+  goes out at the next ``update``); a failed send (``CanOperationError``, a full transmit buffer,
+  ``OSError``) is retried ``SEND_ATTEMPTS`` times, then the backend enters FAULT.
+* Receiving: ``update`` drains the bus without blocking. A frame that does not decode is counted
+  (``bad_frames``), never raised; an error frame is counted and a bus-off error frame is a fault.
+* Safety: feedback older than ``feedback_timeout_s`` on any wheel, a bus voltage below
+  ``can.min_bus_voltage_v`` of the rover config, a bus-off or a failed send puts an ACTIVE backend in
+  FAULT: zero commands go to every wheel (and again every ``ZERO_RESEND_S`` while in FAULT), the
+  reason is logged and reported in ``read().fault`` and ``diagnostics()``; ``reset_fault`` succeeds
+  only when every wheel reports fresh feedback and the cause is gone.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from abc import abstractmethod
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import can
+
+from . import can_angle
+from .base import N_WHEELS, WHEEL_ORDER, Backend, Feedback, State, WheelFeedback
+from .can_frames import FrameError
+from .errors import BackendConfigError, CommunicationError
+
+OPTION_KEYS = ("interface", "channel", "bitrate", "ids", "feedback_timeout_s", "angle_sensor_id", "send_rate_hz")
+DEFAULTS: dict[str, Any] = {"interface": "socketcan", "channel": "can0", "bitrate": 500000,
+                            "feedback_timeout_s": 0.2, "angle_sensor_id": -1, "send_rate_hz": 100.0}
+SEND_ATTEMPTS = 3  # a send that fails this many times in a row is a fault
+SEND_RETRY_PAUSE_S = 0.0005
+SEND_TIMEOUT_S = 0.002
+RECV_ERRORS_FOR_FAULT = 3  # consecutive receive errors that make a fault
+MAX_FRAMES_PER_UPDATE = 5000
+ZERO_RESEND_S = 0.1  # in FAULT the zero commands are repeated at this period
+CAN_ERR_BUSOFF = 0x40  # SocketCAN error class bit in an error frame's id
+
+Clock = Callable[[], float]
+
+
+@dataclass(frozen=True)
+class CanOptions:
+    interface: str
+    channel: str
+    bitrate: int
+    ids: tuple[int, int, int]
+    feedback_timeout_s: float = 0.2
+    angle_sensor_id: int = -1
+    send_rate_hz: float = 100.0
+
+
+def _int(options: Mapping[str, Any], key: str, lo: int, hi: int) -> int:
+    value = options[key]
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise BackendConfigError(f"option '{key}' must be a whole number {lo} ... {hi}, got {value!r}")
+    return value
+
+
+def _float(options: Mapping[str, Any], key: str, lo: float, hi: float) -> float:
+    value = options[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or not lo < value <= hi:
+        raise BackendConfigError(f"option '{key}' must be a number in ({lo}, {hi}], got {value!r}")
+    return float(value)
+
+
+def _text(options: Mapping[str, Any], key: str) -> str:
+    value = options[key]
+    if not isinstance(value, str) or not value.strip():
+        raise BackendConfigError(f"option '{key}' must be a non-empty string, got {value!r}")
+    return value.strip()
+
+
+def parse_options(options: Mapping[str, Any], max_id: int, what: str) -> CanOptions:
+    """Validate the backend options; errors name the option. ``what`` names the ids (controller, node)."""
+    unknown = sorted(set(options) - set(OPTION_KEYS))
+    if unknown:
+        raise BackendConfigError(f"unknown option '{unknown[0]}'; allowed: {', '.join(OPTION_KEYS)}")
+    merged = {**DEFAULTS, **options}
+    if "ids" not in merged:
+        raise BackendConfigError(f"option 'ids' is missing: one {what} id per wheel ({', '.join(WHEEL_ORDER)})")
+    ids = merged["ids"]
+    if not isinstance(ids, (list, tuple)) or len(ids) != N_WHEELS:
+        raise BackendConfigError(f"option 'ids' must be a list of {N_WHEELS} {what} ids "
+                                 f"({', '.join(WHEEL_ORDER)}), got {ids!r}")
+    for k, i in enumerate(ids):
+        if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i <= max_id:
+            raise BackendConfigError(f"option 'ids[{k}]' ({WHEEL_ORDER[k]}) must be a {what} id 0 ... {max_id}, "
+                                     f"got {i!r}")
+    if len(set(ids)) != N_WHEELS:
+        raise BackendConfigError(f"option 'ids' must name {N_WHEELS} different {what} ids, got {list(ids)!r}")
+    return CanOptions(
+        interface=_text(merged, "interface"),
+        channel=_text(merged, "channel"),
+        bitrate=_int(merged, "bitrate", 1000, 8_000_000),
+        ids=(int(ids[0]), int(ids[1]), int(ids[2])),
+        feedback_timeout_s=_float(merged, "feedback_timeout_s", 0.0, 60.0),
+        angle_sensor_id=_int(merged, "angle_sensor_id", -1, can_angle.MAX_ID),
+        send_rate_hz=_float(merged, "send_rate_hz", 0.0, 10000.0),
+    )
+
+
+class SendFailed(Exception):
+    """A frame could not be sent after SEND_ATTEMPTS attempts (internal: turned into a fault)."""
+
+
+@dataclass
+class WheelState:
+    """The newest decoded feedback of one wheel (SI units at the wheel)."""
+
+    position_rad: float = math.nan
+    velocity_rad_s: float = math.nan
+    current_a: float = math.nan
+    bus_voltage_v: float = math.nan
+    temperature_c: float = math.nan
+    flags: tuple[str, ...] = ()
+    last_rx_s: dict[str, float] = field(default_factory=dict)  # feedback kind -> time of the newest frame
+
+
+class CanBackend(Backend):
+    """Common part of the CAN backends; subclasses decode their protocol and build their commands."""
+
+    ID_WHAT: ClassVar[str] = "controller"
+    MAX_ID: ClassVar[int] = 255
+    REQUIRED: ClassVar[tuple[str, ...]] = ()  # feedback kinds every wheel must keep fresh
+
+    def __init__(self, params: Any, options: CanOptions, *, clock: Clock = time.monotonic,
+                 bus: can.BusABC | None = None) -> None:
+        super().__init__()
+        self.params = params
+        self.options = options
+        self._clock = clock
+        self._bus = bus
+        self._own_bus = bus is None
+        self.log = logging.getLogger(f"rocker_bogie_sim.hal.{self.name}")
+        self.wheels = [WheelState() for _ in range(N_WHEELS)]
+        self.counters: dict[str, int] = {k: 0 for k in (
+            "frames_rx", "feedback_frames", "bad_frames", "foreign_frames", "error_frames", "frames_tx",
+            "send_retries", "send_failures", "recv_errors", "commands_deferred", "faults")}
+        self._allowed_ids: set[int] = set()
+        self._tokens = 2.0
+        self._token_t = -math.inf
+        self._pending: tuple[float, float, float] | None = None
+        self._last_zero_s = -math.inf
+        self._started_s = 0.0
+        self._bus_error: str | None = None
+        self._recv_errors_in_row = 0
+        self._angles: tuple[float, float] | None = None
+        self._angles_rx_s = -math.inf
+        self.last_fault: str | None = None
+
+    @classmethod
+    def from_options(cls, params: Any, options: dict[str, Any], **kwargs: Any) -> CanBackend:
+        return cls(params, parse_options(options, cls.MAX_ID, cls.ID_WHAT), **kwargs)
+
+    # ----------------------------------------------------------------- protocol hooks
+    @abstractmethod
+    def _allowed_arbitration_ids(self) -> Iterable[int]:
+        """Every arbitration id this backend may send to (built from the configured ids only)."""
+
+    @abstractmethod
+    def _on_frame(self, msg: can.Message, now_s: float) -> bool:
+        """Decode one protocol frame; True if it was feedback of a configured wheel. May raise FrameError."""
+
+    @abstractmethod
+    def _command_frames(self, volts: tuple[float, float, float]) -> list[can.Message]:
+        """The frames of one command tick."""
+
+    @abstractmethod
+    def _zero_frames(self) -> list[can.Message]:
+        """The frames that stop every wheel."""
+
+    def _protocol_health(self, now_s: float) -> str | None:
+        """A protocol-specific reason to fault (controller error, wrong state), else None."""
+        return None
+
+    def _rearm(self) -> None:
+        """Bring the controllers back after a fault (ODrive: clear errors, closed loop)."""
+        return
+
+    # ----------------------------------------------------------------- lifecycle hooks
+    def _time(self) -> float:
+        return self._clock()
+
+    def _configure(self) -> None:
+        o = self.options
+        self._allowed_ids = set(self._allowed_arbitration_ids())
+        if o.angle_sensor_id in self._allowed_ids:
+            raise BackendConfigError(f"option 'angle_sensor_id' = {o.angle_sensor_id} (0x{o.angle_sensor_id:x}) "
+                                     f"collides with a frame id of the configured {self.ID_WHAT}s")
+        if self._bus is None:
+            kwargs: dict[str, Any] = {"interface": o.interface, "channel": o.channel}
+            if o.interface not in ("virtual", "udp_multicast"):
+                kwargs["bitrate"] = o.bitrate
+            try:
+                self._bus = can.Bus(**kwargs)
+            except (can.CanError, OSError, ValueError, ImportError, NotImplementedError) as exc:
+                detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                raise CommunicationError(f"cannot open CAN bus interface '{o.interface}' channel '{o.channel}': "
+                                         f"{detail}") from None
+        self._started_s = self._clock()
+        self._poll(self._started_s)
+
+    def _deactivate(self) -> None:
+        self._pending = None
+        self._zero_outputs()
+
+    def _close(self) -> None:
+        if self._bus is not None and self._own_bus:
+            try:
+                self._bus.shutdown()
+            except (can.CanError, OSError) as exc:
+                self.log.warning("CAN bus shutdown: %s", exc)
+        self._bus = None
+
+    def _activate(self) -> None:
+        self._pending = None
+        self._tokens = 2.0
+        self._token_t = self._clock()
+
+    def _can_recover(self) -> bool:
+        now = self._clock()
+        self._poll(now)
+        reason = self._health(now, ignore_protocol=True)
+        if reason is not None:
+            self.log.warning("%s: fault not reset: %s", self.name, reason)
+            return False
+        self._bus_error = None
+        try:
+            self._rearm()
+        except SendFailed as exc:
+            self.log.warning("%s: fault not reset: %s", self.name, exc)
+            return False
+        self._pending = None
+        self.log.warning("%s: fault reset (was: %s)", self.name, self._fault)
+        return True
+
+    # ----------------------------------------------------------------- cycle hooks
+    def _write(self, volts: tuple[float, float, float]) -> None:
+        self._pending = volts
+        self._flush(self._clock())
+
+    def _update(self, t_s: float, max_steps: int) -> bool:
+        now = self._clock()
+        capped = self._poll(now)
+        if self._state is State.ACTIVE:
+            reason = self._health(now)
+            if reason is not None:
+                self._fault_now(reason)
+        if self._state is State.ACTIVE:
+            self._flush(now)
+        elif self._state is State.FAULT and now - self._last_zero_s >= ZERO_RESEND_S:
+            self._zero_outputs()
+        return capped
+
+    def _zero_outputs(self) -> None:
+        self._last_zero_s = self._clock()
+        for msg in self._zero_frames():
+            try:
+                self._send(msg)
+            except SendFailed as exc:  # keep going: the other wheels must still get their zero
+                self.log.error("%s: zero command not sent: %s", self.name, exc)
+
+    def _read(self) -> Feedback:
+        now = self._clock()
+        out = []
+        for w in self.wheels:
+            out.append(WheelFeedback(position_rad=w.position_rad, velocity_rad_s=w.velocity_rad_s,
+                                     current_a=w.current_a, bus_voltage_v=w.bus_voltage_v,
+                                     temperature_c=w.temperature_c, fault_flags=w.flags + self._age_flags(w, now),
+                                     age_s=self._age(w, now)))
+        rocker = bogie = None
+        if self._angles is not None and now - self._angles_rx_s <= self.options.feedback_timeout_s:
+            rocker, bogie = self._angles
+        return Feedback(t_s=now, wheels=tuple(out), rocker_rad=rocker, bogie_rad=bogie, fault=self._fault,
+                        commanded_v=self._volts)
+
+    # ----------------------------------------------------------------- helpers
+    def diagnostics(self) -> dict[str, str]:
+        """Key/value pairs for /diagnostics: state, fault, counters, per-wheel feedback age."""
+        now = self._clock()
+        out = {"state": self._state.value, "fault": self._fault or "", "last_fault": self.last_fault or "",
+               "interface": self.options.interface, "channel": self.options.channel}
+        out.update({k: str(v) for k, v in self.counters.items()})
+        for k, w in enumerate(self.wheels):
+            out[f"{WHEEL_ORDER[k]}_age_s"] = f"{self._age(w, now):.3f}"
+        return out
+
+    def _wheel_name(self, k: int) -> str:
+        return f"{WHEEL_ORDER[k]} ({self.ID_WHAT} {self.options.ids[k]})"
+
+    def _age(self, w: WheelState, now_s: float) -> float:
+        ages = [now_s - w.last_rx_s[kind] if kind in w.last_rx_s else math.inf for kind in self.REQUIRED]
+        return max(ages) if ages else 0.0
+
+    def _age_flags(self, w: WheelState, now_s: float) -> tuple[str, ...]:
+        stale = [kind for kind in self.REQUIRED
+                 if now_s - w.last_rx_s.get(kind, -math.inf) > self.options.feedback_timeout_s]
+        return tuple(f"{kind}_lost" for kind in stale)
+
+    def _health(self, now_s: float, ignore_protocol: bool = False) -> str | None:
+        timeout = self.options.feedback_timeout_s
+        if self._bus_error is not None:
+            return self._bus_error
+        for k, w in enumerate(self.wheels):
+            for kind in self.REQUIRED:
+                last = w.last_rx_s.get(kind)
+                if last is None:
+                    if now_s - self._started_s > timeout:
+                        return f"{self._wheel_name(k)}: no {kind} received ({timeout:g} s timeout)"
+                elif now_s - last > timeout:
+                    return f"{self._wheel_name(k)}: {kind} is {now_s - last:.3f} s old (timeout {timeout:g} s)"
+            v = w.bus_voltage_v
+            if math.isfinite(v) and v < self.params.can.min_bus_voltage_v:
+                return f"{self._wheel_name(k)}: bus voltage {v:.1f} V is below {self.params.can.min_bus_voltage_v:g} V"
+        return None if ignore_protocol else self._protocol_health(now_s)
+
+    def _fault_now(self, reason: str) -> None:
+        if self._state is State.FAULT:
+            return
+        self.counters["faults"] += 1
+        self.last_fault = reason
+        self.log.error("%s: FAULT: %s; zero commands sent to every wheel", self.name, reason)
+        self._pending = None
+        self._enter_fault(reason)
+
+    def _flush(self, now_s: float) -> None:
+        if self._pending is None:
+            return
+        rate = self.options.send_rate_hz
+        self._tokens = min(2.0, self._tokens + (now_s - self._token_t) * rate)
+        self._token_t = now_s
+        if self._tokens < 1.0:
+            self.counters["commands_deferred"] += 1
+            return
+        self._tokens -= 1.0
+        volts, self._pending = self._pending, None
+        try:
+            for msg in self._command_frames(volts):
+                self._send(msg)
+        except SendFailed as exc:
+            self._fault_now(str(exc))
+
+    def _send(self, msg: can.Message) -> None:
+        if msg.arbitration_id not in self._allowed_ids:  # never write to an id that was not configured
+            raise AssertionError(f"{self.name}: refusing to send to id 0x{msg.arbitration_id:x}")
+        if self._bus is None:
+            raise SendFailed(f"CAN send to id 0x{msg.arbitration_id:x}: the bus is closed")
+        error: Exception | None = None
+        for attempt in range(SEND_ATTEMPTS):
+            try:
+                self._bus.send(msg, timeout=SEND_TIMEOUT_S)
+                self.counters["frames_tx"] += 1
+                return
+            except (can.CanError, OSError) as exc:  # CanOperationError, ENOBUFS, a full transmit buffer
+                error = exc
+                self.counters["send_retries" if attempt + 1 < SEND_ATTEMPTS else "send_failures"] += 1
+                if attempt + 1 < SEND_ATTEMPTS:
+                    time.sleep(SEND_RETRY_PAUSE_S * (attempt + 1))
+        detail = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise SendFailed(f"CAN send to id 0x{msg.arbitration_id:x} failed {SEND_ATTEMPTS} times: {detail}")
+
+    def _poll(self, now_s: float) -> bool:
+        """Drain the bus without blocking; True if MAX_FRAMES_PER_UPDATE capped it."""
+        if self._bus is None:
+            return False
+        for _ in range(MAX_FRAMES_PER_UPDATE):
+            try:
+                msg = self._bus.recv(timeout=0.0)
+            except (can.CanError, OSError) as exc:
+                self.counters["recv_errors"] += 1
+                self._recv_errors_in_row += 1
+                if self._recv_errors_in_row >= RECV_ERRORS_FOR_FAULT:
+                    detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                    self._bus_error = f"CAN receive failed {self._recv_errors_in_row} times in a row: {detail}"
+                return False
+            self._recv_errors_in_row = 0
+            if msg is None:
+                return False
+            self._handle(msg, now_s)
+        return True
+
+    def _handle(self, msg: can.Message, now_s: float) -> None:
+        self.counters["frames_rx"] += 1
+        if msg.is_error_frame:
+            self.counters["error_frames"] += 1
+            if msg.arbitration_id & CAN_ERR_BUSOFF:
+                self._bus_error = "CAN bus-off (error frame)"
+            return
+        if msg.is_remote_frame:
+            self.counters["foreign_frames"] += 1
+            return
+        try:
+            if not msg.is_extended_id and msg.arbitration_id == self.options.angle_sensor_id:
+                self._angles = can_angle.decode_angles(bytes(msg.data))
+                self._angles_rx_s = now_s
+                return
+            if self._on_frame(msg, now_s):
+                self.counters["feedback_frames"] += 1
+            else:
+                self.counters["foreign_frames"] += 1
+        except FrameError as exc:
+            self.counters["bad_frames"] += 1
+            if self.counters["bad_frames"] <= 3:
+                self.log.warning("%s: bad frame 0x%x: %s", self.name, msg.arbitration_id, exc)

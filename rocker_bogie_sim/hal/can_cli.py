@@ -1,0 +1,73 @@
+"""``rocker-bogie can-emulator``: the rover's CAN motor controllers, emulated over a python-can bus.
+
+This module only defines the arguments (no python-can import: the ``rocker-bogie`` command must
+start without it); the emulator is imported when the subcommand runs.
+
+Control on stdin, one command a line (each answered with one line on stdout):
+``fault KIND [WHEEL [VALUE]]`` (KIND: silent, no_heartbeat, drop, delay, error, undervoltage,
+bus_off; WHEEL: front, middle, rear, all or an id), ``clear``, ``status`` (one JSON object),
+``pause`` / ``resume`` (feedback), ``quit``. Once the bus is open and the plant built it prints
+``ready can-emulator protocol=... interface=... channel=... ids=...``; on exit ``stopped {...}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+DEFAULT_CHANNEL = {"udp_multicast": "239.74.163.2", "virtual": "rocker_bogie_can"}
+
+
+def _ids(text: str) -> list[int]:
+    try:
+        return [int(part, 0) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"ids must be comma-separated numbers, got {text!r}") from None
+
+
+def _fault(text: str) -> tuple[float, str, str, float | None]:
+    parts = text.split(":")
+    try:
+        t = float(parts[0])
+        kind = parts[1]
+        wheel = parts[2] if len(parts) > 2 and parts[2] else "all"
+        value = float(parts[3]) if len(parts) > 3 else None
+    except (IndexError, ValueError):
+        raise argparse.ArgumentTypeError(f"--fault {text!r}: use T:KIND[:WHEEL[:VALUE]], "
+                                         "e.g. 5:silent:middle or 3:undervoltage:all:9") from None
+    return t, kind, wheel, value
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--protocol", required=True, choices=("vesc", "odrive"), help="controller family to emulate")
+    p.add_argument("--interface", default="udp_multicast",
+                   help="python-can interface: udp_multicast (across processes), virtual, socketcan, ...")
+    p.add_argument("--channel", help="bus channel (udp_multicast: 239.74.163.2; virtual: rocker_bogie_can)")
+    p.add_argument("--bitrate", type=int, default=500000, help="bit/s for real interfaces (500000)")
+    p.add_argument("--ids", type=_ids, default=[1, 2, 3], metavar="A,B,C",
+                   help="controller ids, front, middle, rear (3, or 6 with the other side); default 1,2,3")
+    p.add_argument("--angle-sensor-id", type=lambda s: int(s, 0), default=-1, metavar="ID",
+                   help="also emulate the suspension angle sensor on this 11-bit id (-1: none)")
+    p.add_argument("--feedback-rate-hz", type=float, default=100.0, help="cyclic feedback rate (100)")
+    p.add_argument("--heartbeat-rate-hz", type=float, default=10.0, help="ODrive heartbeat rate (10, the firmware's)")
+    p.add_argument("--terrain", default="flat", metavar="SPEC", help="terrain spec, as for simulate (flat)")
+    p.add_argument("--x-rear", type=float, default=0.0, metavar="X", help="rear wheel start x (m)")
+    p.add_argument("--config", metavar="FILE", help="rover YAML (default: the packaged config/rover.yaml)")
+    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: run until quit)")
+    p.add_argument("--fault", type=_fault, action="append", default=[], metavar="T:KIND[:WHEEL[:VALUE]]",
+                   help="inject a fault at T s (KIND clear ends them all); repeatable")
+    p.add_argument("--seed", type=int, default=0, help="seed of the frame-drop fault (0)")
+
+
+def add_command(sub: Any) -> None:
+    p = sub.add_parser("can-emulator", help="emulate the rover's VESC or ODrive controllers on a CAN bus",
+                       description="Emulate the rover's motor controllers on a python-can bus, driven by the "
+                                   "bond-graph plant; control and fault injection on stdin (see README).")
+    add_arguments(p)
+    p.set_defaults(func=_cmd)
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    from .emulator import run_cli
+
+    return run_cli(args)

@@ -1,0 +1,148 @@
+"""ODrive backend, CAN Simple protocol of firmware 0.6: a torque command from the voltage command.
+
+The ODrive has no voltage setpoint, so each wheel's voltage command V becomes the torque the same
+DC-motor law of the plant gives at the measured speed:
+``torque_wheel = gear x efficiency x k_t (V - k_e w_motor) / R`` with ``w_motor = gear x w_wheel``
+(N m at the wheel: the ODrive's ``motor.config.torque_constant`` is set to k_t x gear x efficiency,
+its encoder is on the motor). Activate: Clear_Errors, Set_Controller_Mode(torque, passthrough),
+Set_Input_Torque(0), Set_Axis_State(CLOSED_LOOP_CONTROL). Feedback: Heartbeat (axis error and
+state), Get_Encoder_Estimates (turns and turns/s of the motor), Get_Iq, Get_Bus_Voltage_Current
+(cyclic messages enabled on the ODrive: heartbeat, encoder, iq and bus_vi rates). Heartbeat and
+encoder estimates must stay fresher than ``feedback_timeout_s``; an axis error, or an axis not in
+closed loop once ``feedback_timeout_s`` has passed since arming, is a fault.
+Fault: Set_Input_Torque(0), Set_Axis_State(IDLE), then Estop, on every node. Deactivate and close:
+torque 0, then IDLE. reset_fault: Clear_Errors and the activate sequence again.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any, ClassVar
+
+import can
+
+from . import can_odrive as fr
+from .can_backend import CanBackend
+
+
+def wheel_torque_for(volts: float, wheel_rad_s: float, motor: Any) -> float:
+    """Wheel torque (N m) of the DC-motor law at voltage ``volts`` and wheel speed ``wheel_rad_s``."""
+    w_motor = motor.gear_ratio * wheel_rad_s
+    current_a = (volts - motor.back_emf_v_s_per_rad * w_motor) / motor.resistance_ohm
+    return motor.gear_ratio * motor.gear_efficiency * motor.torque_constant_nm_per_a * current_a
+
+
+class OdriveBackend(CanBackend):
+    name: ClassVar[str] = "odrive"
+    ID_WHAT: ClassVar[str] = "node"
+    MAX_ID: ClassVar[int] = fr.MAX_NODE_ID
+    REQUIRED: ClassVar[tuple[str, ...]] = ("heartbeat", "encoder")
+
+    def __init__(self, params: Any, options: Any, **kwargs: Any) -> None:
+        super().__init__(params, options, **kwargs)
+        self._index = {nid: k for k, nid in enumerate(self.options.ids)}
+        self._axis_error = [0, 0, 0]
+        self._axis_state = [0, 0, 0]
+        self._heartbeat_s = [-math.inf, -math.inf, -math.inf]
+        self._armed_s = math.inf  # no closed-loop check before the axes were asked for it
+        self.last_torque_nm: list[float] = [0.0, 0.0, 0.0]
+
+    def _msg(self, k: int, cmd: int, data: bytes) -> can.Message:
+        return can.Message(arbitration_id=fr.arbitration_id(self.options.ids[k], cmd), data=data,
+                           is_extended_id=False)
+
+    def _allowed_arbitration_ids(self) -> Iterable[int]:
+        return [fr.arbitration_id(nid, c) for nid in self.options.ids for c in fr.COMMANDS]
+
+    def _on_frame(self, msg: can.Message, now_s: float) -> bool:
+        if msg.is_extended_id:
+            return False
+        nid, cmd = fr.split_id(msg.arbitration_id)
+        k = self._index.get(nid)
+        if k is None or cmd not in fr.FEEDBACK:
+            return False
+        w = self.wheels[k]
+        gear = self.params.motor.gear_ratio
+        data = bytes(msg.data)
+        if cmd == fr.HEARTBEAT:
+            hb = fr.decode_heartbeat(data)
+            self._axis_error[k] = hb.axis_error
+            self._axis_state[k] = hb.axis_state
+            self._heartbeat_s[k] = now_s
+            w.flags = () if hb.axis_error == 0 else tuple(fr.error_names(hb.axis_error).split("|"))
+            w.last_rx_s["heartbeat"] = now_s
+        elif cmd == fr.GET_ENCODER_ESTIMATES:
+            pos_rev, vel_rev_s = fr.decode_encoder_estimates(data)
+            w.position_rad = pos_rev * 2.0 * math.pi / gear
+            w.velocity_rad_s = vel_rev_s * 2.0 * math.pi / gear
+            w.last_rx_s["encoder"] = now_s
+        elif cmd == fr.GET_IQ:
+            _, w.current_a = fr.decode_iq(data)
+            w.last_rx_s["iq"] = now_s
+        elif cmd == fr.GET_BUS_VOLTAGE_CURRENT:
+            w.bus_voltage_v, _ = fr.decode_bus_voltage_current(data)
+            w.last_rx_s["bus"] = now_s
+        return True
+
+    def _protocol_health(self, now_s: float) -> str | None:
+        grace_over = now_s - self._armed_s > self.options.feedback_timeout_s
+        for k in range(len(self.options.ids)):
+            if not (grace_over and self._heartbeat_s[k] > self._armed_s + self.options.feedback_timeout_s):
+                continue
+            if self._axis_error[k]:
+                return f"{self._wheel_name(k)}: axis error {fr.error_names(self._axis_error[k])}"
+            if self._axis_state[k] != fr.AXIS_STATE_CLOSED_LOOP_CONTROL:
+                return f"{self._wheel_name(k)}: axis state {self._axis_state[k]}, not CLOSED_LOOP_CONTROL (8)"
+        return None
+
+    def _arm_frames(self) -> list[can.Message]:
+        out = []
+        for k in range(len(self.options.ids)):
+            out += [self._msg(k, fr.CLEAR_ERRORS, fr.encode_clear_errors(0)),
+                    self._msg(k, fr.SET_CONTROLLER_MODE, fr.encode_set_controller_mode(
+                        fr.CONTROL_MODE_TORQUE, fr.INPUT_MODE_PASSTHROUGH)),
+                    self._msg(k, fr.SET_INPUT_TORQUE, fr.encode_set_input_torque(0.0)),
+                    self._msg(k, fr.SET_AXIS_STATE, fr.encode_set_axis_state(fr.AXIS_STATE_CLOSED_LOOP_CONTROL))]
+        return out
+
+    def _rearm(self) -> None:
+        self._armed_s = self._clock()
+        self._axis_error = [0, 0, 0]
+        for msg in self._arm_frames():
+            self._send(msg)
+
+    def _activate(self) -> None:
+        super()._activate()
+        try:
+            self._rearm()
+        except Exception as exc:  # SendFailed: activation did not reach the controllers
+            from .errors import CommunicationError
+
+            raise CommunicationError(f"odrive activate: {exc}") from None
+
+    def _command_frames(self, volts: tuple[float, float, float]) -> list[can.Message]:
+        out = []
+        m = self.params.motor
+        for k, v in enumerate(volts):
+            speed = self.wheels[k].velocity_rad_s
+            torque = wheel_torque_for(v, speed if math.isfinite(speed) else 0.0, m)
+            self.last_torque_nm[k] = torque
+            out.append(self._msg(k, fr.SET_INPUT_TORQUE, fr.encode_set_input_torque(torque)))
+        return out
+
+    def _stop_frames(self) -> list[can.Message]:
+        self.last_torque_nm = [0.0, 0.0, 0.0]
+        n = len(self.options.ids)
+        return [self._msg(k, fr.SET_INPUT_TORQUE, fr.encode_set_input_torque(0.0)) for k in range(n)] + \
+               [self._msg(k, fr.SET_AXIS_STATE, fr.encode_set_axis_state(fr.AXIS_STATE_IDLE)) for k in range(n)]
+
+    def _zero_frames(self) -> list[can.Message]:
+        frames = self._stop_frames()
+        if self._fault is not None:  # in FAULT: also latch an Estop on every node
+            frames += [self._msg(k, fr.ESTOP, b"") for k in range(len(self.options.ids))]
+        return frames
+
+    def _deactivate(self) -> None:
+        self._armed_s = math.inf
+        super()._deactivate()

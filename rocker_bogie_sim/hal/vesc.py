@@ -1,0 +1,84 @@
+"""VESC backend (brushed DC or BLDC): a true voltage command, duty = V / V_in.
+
+Every command tick sends SET_DUTY to each wheel's controller with ``duty = V / V_in``, ``V_in`` the
+controller's own input voltage from its newest STATUS_5, clamped to ``+-can.max_duty`` of the rover
+config. Feedback: STATUS (ERPM, motor current, duty), STATUS_4 (temperatures, input current) and
+STATUS_5 (tachometer, V_in); wheel speed = ERPM 2 pi / 60 / (pole pairs x gear ratio), wheel angle
+= tachometer 2 pi / (6 pole pairs x gear ratio). STATUS and STATUS_5 must both stay fresher than
+``feedback_timeout_s`` on every wheel. Zero command: duty 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any, ClassVar
+
+import can
+
+from . import can_vesc as fr
+from .can_backend import CanBackend
+
+
+def duty_for(volts: float, v_in: float, max_duty: float) -> float:
+    """The duty that puts ``volts`` on the motor at input voltage ``v_in``, clamped to +-max_duty (0 if V_in <= 0)."""
+    if not (math.isfinite(v_in) and v_in > 0.0):
+        return 0.0
+    return max(-max_duty, min(max_duty, volts / v_in))
+
+
+class VescBackend(CanBackend):
+    name: ClassVar[str] = "vesc"
+    ID_WHAT: ClassVar[str] = "controller"
+    MAX_ID: ClassVar[int] = fr.MAX_CONTROLLER_ID
+    REQUIRED: ClassVar[tuple[str, ...]] = ("STATUS", "STATUS_5")
+
+    def __init__(self, params: Any, options: Any, **kwargs: Any) -> None:
+        super().__init__(params, options, **kwargs)
+        self._index = {cid: k for k, cid in enumerate(self.options.ids)}
+        self.last_duty: list[float] = [0.0, 0.0, 0.0]
+
+    def _allowed_arbitration_ids(self) -> Iterable[int]:
+        return [fr.arbitration_id(cid, p) for cid in self.options.ids for p in fr.COMMANDS]
+
+    def _on_frame(self, msg: can.Message, now_s: float) -> bool:
+        if not msg.is_extended_id:
+            return False
+        cid, packet = fr.split_id(msg.arbitration_id)
+        k = self._index.get(cid)
+        if k is None or packet not in fr.KNOWN_FEEDBACK:
+            return False
+        w = self.wheels[k]
+        m = self.params.motor
+        data = bytes(msg.data)
+        if packet == fr.STATUS:
+            s = fr.decode_status(data)
+            w.velocity_rad_s = fr.erpm_to_wheel_rad_s(s.erpm, m.pole_pairs, m.gear_ratio)
+            w.current_a = s.current_a
+            w.last_rx_s["STATUS"] = now_s
+        elif packet == fr.STATUS_4:
+            s4 = fr.decode_status_4(data)
+            w.temperature_c = s4.temp_motor_c
+            w.last_rx_s["STATUS_4"] = now_s
+        elif packet == fr.STATUS_5:
+            s5 = fr.decode_status_5(data)
+            w.position_rad = fr.tacho_to_wheel_rad(s5.tachometer, m.pole_pairs, m.gear_ratio)
+            w.bus_voltage_v = s5.v_in_v
+            w.last_rx_s["STATUS_5"] = now_s
+        return True
+
+    def _duty_frame(self, k: int, duty: float) -> can.Message:
+        return can.Message(arbitration_id=fr.arbitration_id(self.options.ids[k], fr.SET_DUTY),
+                           data=fr.encode_set_duty(duty), is_extended_id=True)
+
+    def _command_frames(self, volts: tuple[float, float, float]) -> list[can.Message]:
+        out = []
+        for k, v in enumerate(volts):
+            duty = duty_for(v, self.wheels[k].bus_voltage_v, self.params.can.max_duty)
+            self.last_duty[k] = duty
+            out.append(self._duty_frame(k, duty))
+        return out
+
+    def _zero_frames(self) -> list[can.Message]:
+        self.last_duty = [0.0, 0.0, 0.0]
+        return [self._duty_frame(k, 0.0) for k in range(len(self.options.ids))]
