@@ -229,12 +229,13 @@ class CanBackend(Backend):
 
     def _can_recover(self) -> bool:
         now = self._clock()
+        self._bus_error = None  # a bus that is still off fails again: new error frames, failed sends
+        self._recv_errors_in_row = 0
         self._poll(now)
         reason = self._health(now, ignore_protocol=True)
         if reason is not None:
             self.log.warning("%s: fault not reset: %s", self.name, reason)
             return False
-        self._bus_error = None
         try:
             self._rearm()
         except SendFailed as exc:

@@ -227,7 +227,10 @@ class CanEmulator:
                 return
             if msg is None:
                 return
-            if msg.is_error_frame or msg.is_remote_frame:
+            if msg.is_error_frame:
+                continue
+            if msg.is_remote_frame:
+                self._answer_remote(msg)
                 continue
             try:
                 if self.protocol == "vesc":
@@ -236,6 +239,20 @@ class CanEmulator:
                     self._odrive_command(msg)
             except FrameError:
                 self.counters["bad_frames"] += 1
+
+    def _answer_remote(self, msg: can.Message) -> None:
+        """ODrive: a remote (RTR) frame asks for one Get_* message now, as the firmware answers it."""
+        if self.protocol != "odrive" or msg.is_extended_id:
+            self.counters["foreign_frames"] += 1
+            return
+        nid, cmd = can_odrive.split_id(msg.arbitration_id)
+        c = self._by_id.get(nid)
+        kind = {can_odrive.HEARTBEAT: "heartbeat", can_odrive.GET_ENCODER_ESTIMATES: "encoder",
+                can_odrive.GET_IQ: "iq", can_odrive.GET_BUS_VOLTAGE_CURRENT: "bus"}.get(cmd)
+        if c is None or kind is None:
+            self.counters["foreign_frames"] += 1
+            return
+        self._emit_one(c, kind)
 
     def _mark(self, c: Controller, zero: bool) -> None:
         c.last_cmd_s = self.t_s
@@ -378,25 +395,39 @@ class CanEmulator:
                     self._out(c, can_vesc.STATUS_5, can_vesc.encode_status_5(can_vesc.Status5(tach, v_bus)))
                 continue
             if self._due(c, "heartbeat", self.heartbeat_period_s) and not c.no_heartbeat:
-                self._out(c, can_odrive.HEARTBEAT, can_odrive.encode_heartbeat(
-                    can_odrive.Heartbeat(c.axis_error, c.axis_state, 0, False)))
-            if self._due(c, "encoder", p):
-                turns = angle * m.gear_ratio / (2.0 * math.pi)
-                self._out(c, can_odrive.GET_ENCODER_ESTIMATES, can_odrive.encode_encoder_estimates(
-                    turns, speed * m.gear_ratio / (2.0 * math.pi)))
-            if self._due(c, "iq", p):
-                setpoint = 0.0 if self._odrive_output_zero(c) else \
-                    c.torque_nm / (m.gear_ratio * m.gear_efficiency * m.torque_constant_nm_per_a)
-                self._out(c, can_odrive.GET_IQ, can_odrive.encode_iq(setpoint, current))
-            if self._due(c, "bus", p):
-                v_motor = float(s.voltage[k])
-                self._out(c, can_odrive.GET_BUS_VOLTAGE_CURRENT, can_odrive.encode_bus_voltage_current(
-                    v_bus, v_motor * current / v_bus if v_bus > 0.0 else 0.0))
+                self._emit_one(c, "heartbeat")
+            for kind in ("encoder", "iq", "bus"):
+                if self._due(c, kind, p):
+                    self._emit_one(c, kind)
         if self.angle_sensor_id >= 0 and self.t_s + 1e-9 >= self._angle_due:
             self._angle_due = max(self._angle_due + p, self.t_s)
             data = can_angle.encode_angles(float(s.joint_position[0]), float(s.joint_position[1]))
             self._send(can.Message(arbitration_id=self.angle_sensor_id, data=data, is_extended_id=False),
                        "angle_sensor", None)
+
+    def _emit_one(self, c: Controller, kind: str) -> None:
+        """One ODrive feedback frame of ``kind`` (heartbeat, encoder, iq, bus) from the plant's state now."""
+        s = self._snap
+        m = self.params.motor
+        k = c.wheel
+        current = float(s.current[k])
+        if kind == "heartbeat":
+            self._out(c, can_odrive.HEARTBEAT, can_odrive.encode_heartbeat(
+                can_odrive.Heartbeat(c.axis_error, c.axis_state, 0, False)))
+        elif kind == "encoder":
+            turns = float(s.joint_position[2 + k]) * m.gear_ratio / (2.0 * math.pi)
+            speed = float(s.joint_velocity[2 + k])
+            self._out(c, can_odrive.GET_ENCODER_ESTIMATES, can_odrive.encode_encoder_estimates(
+                turns, speed * m.gear_ratio / (2.0 * math.pi)))
+        elif kind == "iq":
+            setpoint = 0.0 if self._odrive_output_zero(c) else \
+                c.torque_nm / (m.gear_ratio * m.gear_efficiency * m.torque_constant_nm_per_a)
+            self._out(c, can_odrive.GET_IQ, can_odrive.encode_iq(setpoint, current))
+        elif kind == "bus":
+            v_bus = self._bus_voltage(c)
+            v_motor = float(s.voltage[k])
+            self._out(c, can_odrive.GET_BUS_VOLTAGE_CURRENT, can_odrive.encode_bus_voltage_current(
+                v_bus, v_motor * current / v_bus if v_bus > 0.0 else 0.0))
 
     def _out(self, c: Controller, kind_id: int, data: bytes) -> None:
         if c.silent:

@@ -23,7 +23,8 @@ from typing import Any, ClassVar
 import can
 
 from . import can_odrive as fr
-from .can_backend import CanBackend
+from .can_backend import CanBackend, SendFailed
+from .errors import CommunicationError
 
 
 def wheel_torque_for(volts: float, wheel_rad_s: float, motor: Any) -> float:
@@ -116,9 +117,7 @@ class OdriveBackend(CanBackend):
         super()._activate()
         try:
             self._rearm()
-        except Exception as exc:  # SendFailed: activation did not reach the controllers
-            from .errors import CommunicationError
-
+        except SendFailed as exc:  # activation did not reach the controllers
             raise CommunicationError(f"odrive activate: {exc}") from None
 
     def _command_frames(self, volts: tuple[float, float, float]) -> list[can.Message]:

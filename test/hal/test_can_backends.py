@@ -129,16 +129,22 @@ def test_every_fault_zeroes_every_wheel_within_two_feedback_periods(params, prot
     r.close()
 
 
+@pytest.mark.parametrize("kind", ["silent", "undervoltage", "bus_off"])
 @pytest.mark.parametrize("protocol", ["vesc", "odrive"])
-def test_fault_recovers_only_when_feedback_returns_and_reset_is_asked(params, protocol):
+def test_fault_recovers_only_when_feedback_returns_and_reset_is_asked(params, protocol, kind):
     r = Rig(protocol, params)
     r.start()
     r.run(0.1, [6.0, 6.0, 6.0])
-    r.emu.inject("silent", "front")
+    r.emu.inject(kind, "front")
     r.run(0.1, [6.0, 6.0, 6.0])
-    assert r.backend.state is State.FAULT and "front" in (r.backend.fault or "")
-    assert r.backend.reset_fault() is False  # the front controller is still silent
-    assert r.backend.read().wheels[0].fault_flags  # and it says so
+    assert r.backend.state is State.FAULT
+    if kind == "bus_off":
+        assert r.backend.fault == "CAN bus-off (error frame)"
+    else:
+        assert "front" in (r.backend.fault or "")
+        assert r.backend.reset_fault() is False  # the cause is still there
+    if kind == "silent":
+        assert r.backend.read().wheels[0].fault_flags  # and the wheel says so
     r.emu.clear()
     r.run(0.05)
     assert r.backend.state is State.FAULT  # no reset asked: stays in FAULT
@@ -304,3 +310,19 @@ def test_odrive_node_ids_and_angle_sensor_collision(params):
     with pytest.raises(BackendConfigError, match=r"option 'angle_sensor_id'.*collides"):
         b.configure()
     b.close()
+
+
+def test_odrive_emulator_answers_remote_frames(params):
+    r = Rig("odrive", params, feedback_rate_hz=1.0, heartbeat_rate_hz=1.0)
+    r.backend.configure()
+    r.run(0.01)
+    host = can.Bus(interface="virtual", channel=r.channel)
+    host.send(can.Message(arbitration_id=can_odrive.arbitration_id(2, can_odrive.GET_BUS_VOLTAGE_CURRENT),
+                          is_remote_frame=True, is_extended_id=False, dlc=8))
+    r.emu.step(r.t)
+    got = [m for m in iter(lambda: host.recv(0.0), None)
+           if m.arbitration_id == can_odrive.arbitration_id(2, can_odrive.GET_BUS_VOLTAGE_CURRENT)]
+    assert len(got) == 1 and not got[0].is_remote_frame
+    assert can_odrive.decode_bus_voltage_current(bytes(got[0].data))[0] == pytest.approx(params.can.supply_voltage_v)
+    host.shutdown()
+    r.close()
