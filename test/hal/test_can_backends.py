@@ -326,3 +326,24 @@ def test_odrive_emulator_answers_remote_frames(params):
     assert can_odrive.decode_bus_voltage_current(bytes(got[0].data))[0] == pytest.approx(params.can.supply_voltage_v)
     host.shutdown()
     r.close()
+
+
+def test_odrive_fault_sequence_is_torque_zero_then_idle_then_estop(params):
+    r = Rig("odrive", params)
+    spy = RecordingBus(r.channel)
+    r.backend._bus = spy
+    r.start()
+    r.run(0.1, [6.0, 6.0, 6.0])
+    before = len(spy.sent)
+    r.emu.inject("error", "rear")  # DRV_FAULT: the rear axis disarms and says so in its heartbeat
+    r.run(2 * PERIOD_S, [6.0, 6.0, 6.0])
+    assert r.backend.state is State.FAULT and "rear (node 3): axis error DRV_FAULT" in (r.backend.fault or "")
+    assert "DRV_FAULT" in r.backend.read().wheels[2].fault_flags
+    after = [(m.arbitration_id >> 5, m.arbitration_id & 0x1F, bytes(m.data)) for m in spy.sent[before:]]
+    first_estop = next(i for i, f in enumerate(after) if f[1] == can_odrive.ESTOP)
+    stop = after[first_estop - 6:first_estop + 3]  # the fault's frames: 3 x torque 0, 3 x IDLE, 3 x Estop
+    zero = can_odrive.encode_set_input_torque(0.0)
+    assert stop[:3] == [(n, can_odrive.SET_INPUT_TORQUE, zero) for n in (1, 2, 3)]
+    assert stop[3:6] == [(n, can_odrive.SET_AXIS_STATE, can_odrive.encode_set_axis_state(1)) for n in (1, 2, 3)]
+    assert stop[6:9] == [(n, can_odrive.ESTOP, b"") for n in (1, 2, 3)]
+    r.close()
