@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
+import math
 import os
 import shutil
 import subprocess
@@ -28,6 +30,8 @@ from typing import Any, cast
 
 NAMESPACE_SH = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec \"$@\""
 GROUP = "239.74.163.20"
+TIMEOUT_S = 0.2  # the backends' feedback timeout (the default)
+PAUSE_S = 0.1  # feedback paused around the window: frames in flight arrive, no timeout fires
 
 
 def only_loopback() -> bool:
@@ -88,6 +92,23 @@ def _loop(backends: list[Any], seconds: float, volts: list[float] | None) -> Non
         time.sleep(0.001)
 
 
+def _fault_latency(emu: _Emulator, backends: list[Any], kind: str) -> float:
+    """Inject ``kind`` on the middle wheels; seconds (emulator clock) until every controller got its zero."""
+    answer = emu.ask(f"fault {kind} middle")
+    t_fault = float(answer.rsplit("t=", 1)[1])
+    t_end = time.monotonic() + 5.0
+    while time.monotonic() < t_end and not all(b.state.value == "fault" for b in backends):
+        _loop(backends, 0.001, [6.0, 6.0, 6.0])
+    _loop(backends, 0.05, [6.0, 6.0, 6.0])
+    zero = json.loads(emu.ask("status"))["zero_since_s"]
+    emu.ask("clear")
+    _loop(backends, 0.3, None)
+    for b in backends:
+        b.reset_fault()
+    _loop(backends, 0.3, [6.0, 6.0, 6.0])
+    return math.inf if None in zero else max(zero) - t_fault
+
+
 def run(protocol: str, duration_s: float, rate_hz: float) -> dict[str, Any]:
     import psutil  # type: ignore[import-untyped]
 
@@ -102,7 +123,7 @@ def run(protocol: str, duration_s: float, rate_hz: float) -> dict[str, Any]:
         raise RuntimeError(f"emulator did not start: {emu.ready!r}")
     backends = [cast(CanBackend, create_backend(protocol, params, {
         "interface": "udp_multicast", "channel": GROUP, "bitrate": 500000, "ids": side,
-        "feedback_timeout_s": 2.0, "angle_sensor_id": -1, "send_rate_hz": 100.0})) for side in (ids[:3], ids[3:])]
+        "feedback_timeout_s": TIMEOUT_S, "angle_sensor_id": -1, "send_rate_hz": 100.0})) for side in (ids[:3], ids[3:])]
     try:
         for b in backends:
             b.configure()
@@ -111,7 +132,7 @@ def run(protocol: str, duration_s: float, rate_hz: float) -> dict[str, Any]:
             b.activate()
         _loop(backends, 0.5, [6.0, 6.0, 6.0])
         emu.ask("pause")
-        _loop(backends, 0.3, [6.0, 6.0, 6.0])
+        _loop(backends, PAUSE_S, [6.0, 6.0, 6.0])
         sent0 = emu.sent()
         recv0 = sum(b.counters["feedback_frames"] for b in backends)
         emu_proc, me = psutil.Process(emu.proc.pid), psutil.Process()
@@ -122,11 +143,14 @@ def run(protocol: str, duration_s: float, rate_hz: float) -> dict[str, Any]:
         emu.ask("pause")
         wall = time.monotonic() - t0
         cpu_e, cpu_m = sum(emu_proc.cpu_times()[:2]) - cpu_e0, sum(me.cpu_times()[:2]) - cpu_m0
-        _loop(backends, 0.3, [6.0, 6.0, 6.0])
+        _loop(backends, PAUSE_S, [6.0, 6.0, 6.0])
         sent = emu.sent() - sent0
         received = sum(b.counters["feedback_frames"] for b in backends) - recv0
-        faults = [b.last_fault for b in backends if b.last_fault]
+        faults = [str(b.last_fault) for b in backends if b.last_fault]
         bad = sum(b.counters["bad_frames"] for b in backends)
+        emu.ask("resume")
+        _loop(backends, 0.3, [6.0, 6.0, 6.0])
+        latency = {kind: _fault_latency(emu, backends, kind) for kind in ("undervoltage", "silent")}
     finally:
         for b in backends:
             b.close()
@@ -135,7 +159,8 @@ def run(protocol: str, duration_s: float, rate_hz: float) -> dict[str, Any]:
     return {"protocol": protocol, "controllers": len(ids), "frames_per_controller": per_controller,
             "rate_hz": rate_hz, "duration_s": wall, "sent": sent, "received": received, "lost": sent - received,
             "bad_frames": bad, "measured_rate_frames_s": received / wall, "emulator_cpu_share": cpu_e / wall,
-            "backends_cpu_share": cpu_m / wall, "faults": faults}
+            "backends_cpu_share": cpu_m / wall, "faults": faults,
+            "feedback_timeout_s": TIMEOUT_S, "fault_to_zero_s": latency}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -149,6 +174,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(args_list)
     if not only_loopback():
         return _reexec_in_namespace(args_list)
+    logging.getLogger("rocker_bogie_sim.hal").setLevel(logging.CRITICAL)  # the faults below are injected
     r = run(args.protocol, args.duration, args.rate_hz)
     if args.json:
         print(json.dumps(r))
@@ -162,6 +188,10 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"({r['measured_rate_frames_s'] / (n * k):.1f} Hz per controller and frame)")
     print(f"  CPU share of one core: emulator {100 * r['emulator_cpu_share']:.1f} % (with its 1 kHz plant), "
           f"backends {100 * r['backends_cpu_share']:.1f} % (two backends, update at 1 kHz, commands at 100 Hz)")
+    lat = r["fault_to_zero_s"]
+    print(f"  fault -> zero command at all 6 controllers (emulator clock): bus undervoltage "
+          f"{1000 * lat['undervoltage']:.1f} ms, silent controller {1000 * lat['silent']:.1f} ms "
+          f"(feedback timeout {1000 * r['feedback_timeout_s']:.0f} ms, feedback period {1000 / r['rate_hz']:.0f} ms)")
     if r["faults"]:
         print(f"  backend faults during the run: {'; '.join(r['faults'])}")
     return 0 if r["lost"] == 0 else 1
