@@ -24,7 +24,7 @@ import time
 from abc import abstractmethod
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import can
 
@@ -43,6 +43,9 @@ RECV_ERRORS_FOR_FAULT = 3  # consecutive receive errors that make a fault
 MAX_FRAMES_PER_UPDATE = 5000
 ZERO_RESEND_S = 0.1  # in FAULT the zero commands are repeated at this period
 CAN_ERR_BUSOFF = 0x40  # SocketCAN error class bit in an error frame's id
+
+if TYPE_CHECKING:
+    from ..physics.params import RoverParams
 
 Clock = Callable[[], float]
 
@@ -133,7 +136,7 @@ class CanBackend(Backend):
     MAX_ID: ClassVar[int] = 255
     REQUIRED: ClassVar[tuple[str, ...]] = ()  # feedback kinds every wheel must keep fresh
 
-    def __init__(self, params: Any, options: CanOptions, *, clock: Clock = time.monotonic,
+    def __init__(self, params: RoverParams, options: CanOptions, *, clock: Clock = time.monotonic,
                  bus: can.BusABC | None = None) -> None:
         super().__init__()
         self.params = params
@@ -159,7 +162,7 @@ class CanBackend(Backend):
         self.last_fault: str | None = None
 
     @classmethod
-    def from_options(cls, params: Any, options: dict[str, Any], **kwargs: Any) -> CanBackend:
+    def from_options(cls, params: RoverParams, options: dict[str, Any], **kwargs: Any) -> CanBackend:
         return cls(params, parse_options(options, cls.MAX_ID, cls.ID_WHAT), **kwargs)
 
     # ----------------------------------------------------------------- protocol hooks

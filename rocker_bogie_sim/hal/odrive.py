@@ -18,16 +18,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import can
 
 from . import can_odrive as fr
-from .can_backend import CanBackend, SendFailed
+from .can_backend import CanBackend, CanOptions, SendFailed
 from .errors import CommunicationError
 
+if TYPE_CHECKING:
+    from ..physics.params import MotorParams, RoverParams
 
-def wheel_torque_for(volts: float, wheel_rad_s: float, motor: Any) -> float:
+
+def wheel_torque_for(volts: float, wheel_rad_s: float, motor: MotorParams) -> float:
     """Wheel torque (N m) of the DC-motor law at voltage ``volts`` and wheel speed ``wheel_rad_s``."""
     w_motor = motor.gear_ratio * wheel_rad_s
     current_a = (volts - motor.back_emf_v_s_per_rad * w_motor) / motor.resistance_ohm
@@ -40,7 +43,7 @@ class OdriveBackend(CanBackend):
     MAX_ID: ClassVar[int] = fr.MAX_NODE_ID
     REQUIRED: ClassVar[tuple[str, ...]] = ("heartbeat", "encoder")
 
-    def __init__(self, params: Any, options: Any, **kwargs: Any) -> None:
+    def __init__(self, params: RoverParams, options: CanOptions, **kwargs: Any) -> None:
         super().__init__(params, options, **kwargs)
         self._index = {nid: k for k, nid in enumerate(self.options.ids)}
         self._axis_error = [0, 0, 0]

@@ -12,12 +12,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import can
 
 from . import can_vesc as fr
-from .can_backend import CanBackend
+from .can_backend import CanBackend, CanOptions
+
+if TYPE_CHECKING:
+    from ..physics.params import RoverParams
 
 
 def duty_for(volts: float, v_in: float, max_duty: float) -> float:
@@ -33,7 +36,7 @@ class VescBackend(CanBackend):
     MAX_ID: ClassVar[int] = fr.MAX_CONTROLLER_ID
     REQUIRED: ClassVar[tuple[str, ...]] = ("STATUS", "STATUS_5")
 
-    def __init__(self, params: Any, options: Any, **kwargs: Any) -> None:
+    def __init__(self, params: RoverParams, options: CanOptions, **kwargs: Any) -> None:
         super().__init__(params, options, **kwargs)
         self._index = {cid: k for k, cid in enumerate(self.options.ids)}
         self.last_duty: list[float] = [0.0, 0.0, 0.0]
