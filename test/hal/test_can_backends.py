@@ -7,11 +7,14 @@ from collections.abc import Iterator
 
 import can
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from rocker_bogie_sim.hal import BackendConfigError, BackendFault, State, can_odrive, can_vesc
 from rocker_bogie_sim.hal.can_backend import SEND_ATTEMPTS
 from rocker_bogie_sim.hal.odrive import wheel_torque_for
 from rocker_bogie_sim.hal.registry import backend_class
+from rocker_bogie_sim.hal.vesc import duty_for
 
 from .rig import Rig
 
@@ -346,4 +349,39 @@ def test_odrive_fault_sequence_is_torque_zero_then_idle_then_estop(params):
     assert stop[:3] == [(n, can_odrive.SET_INPUT_TORQUE, zero) for n in (1, 2, 3)]
     assert stop[3:6] == [(n, can_odrive.SET_AXIS_STATE, can_odrive.encode_set_axis_state(1)) for n in (1, 2, 3)]
     assert stop[6:9] == [(n, can_odrive.ESTOP, b"") for n in (1, 2, 3)]
+    r.close()
+
+
+@given(st.floats(-100.0, 100.0), st.floats(0.5, 60.0))
+def test_duty_is_v_over_v_in_clamped(volts, v_in):
+    duty = duty_for(volts, v_in, 0.95)
+    if abs(volts / v_in) <= 0.95:
+        assert duty == volts / v_in
+    else:
+        assert duty == math.copysign(0.95, volts)
+    assert duty_for(volts, math.nan, 0.95) == 0.0 and duty_for(volts, 0.0, 0.95) == 0.0
+
+
+def test_vesc_emulator_releases_the_motor_after_its_command_timeout(params):
+    r = Rig("vesc", params, timeout_s=5.0)
+    r.start()
+    r.run(0.1, [6.0, 6.0, 6.0])
+    assert r.emu.controllers[0].duty == 0.25
+    r.run(r.emu.command_timeout_s + 0.01)  # no more commands: the firmware's timeout stops the motor
+    assert [c.duty for c in r.emu.controllers] == [0.0, 0.0, 0.0]
+    assert r.emu.counters["command_timeouts"] == 3
+    r.close()
+
+
+def test_stale_feedback_before_activate_is_flagged_not_a_fault(params):
+    r = Rig("vesc", params)
+    r.backend.configure()
+    r.emu.inject("silent", "all")
+    r.run(0.1)
+    fb = r.backend.read()
+    assert r.backend.state is State.INACTIVE
+    assert all(w.age_s == math.inf and "STATUS_lost" in w.fault_flags for w in fb.wheels)
+    r.backend.activate()
+    r.run(0.002)
+    assert r.backend.state is State.FAULT and "no STATUS received" in (r.backend.fault or "")
     r.close()
