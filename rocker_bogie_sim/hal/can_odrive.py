@@ -1,7 +1,7 @@
 """ODrive CAN Simple frames, firmware 0.6.x, as in config/can/odrive.dbc.
 
 11-bit ids: ``arbitration_id = node_id << 5 | cmd_id`` (node 0 ... 63); payloads little-endian.
-Torques in these frames are at the wheel (the ODrive's torque_constant set to k_t x gear x efficiency);
+Torques in these frames are at the motor shaft (N m; the ODrive's torque_constant is the motor's k_t);
 positions and velocities are of the motor (the encoder is on the motor shaft), in turns.
 """
 

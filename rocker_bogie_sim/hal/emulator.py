@@ -9,9 +9,9 @@ wheel motion:
   the firmware's timeout does. Streams STATUS, STATUS_4 and STATUS_5 at ``feedback_rate_hz``.
   The emulation has no thermal model: temperatures stay at 25 degC.
 * ODrive (CAN Simple 0.6): Set_Axis_State, Set_Controller_Mode, Set_Input_Torque, Clear_Errors,
-  Estop. In CLOSED_LOOP_CONTROL with torque control, the wheel-torque command is turned back into
+  Estop. In CLOSED_LOOP_CONTROL with torque control, the motor-torque command is turned back into
   the motor voltage that gives its current through the plant's motor law:
-  ``i = torque / (gear x efficiency x k_t)``, ``V = R i + k_e w_motor`` (clamped to the bus voltage),
+  ``i = torque / k_t``, ``V = R i + k_e w_motor`` (clamped to the bus voltage),
   recomputed every emulator step (1 ms) from the plant's wheel speed; the plant's own electrical
   state then settles on that current within L/R (0.1 ms). Otherwise the motor is open (zero current:
   ``V = k_e w_motor``). Streams Get_Encoder_Estimates, Get_Iq, Get_Bus_Voltage_Current at
@@ -340,7 +340,7 @@ class CanEmulator:
             if self._odrive_output_zero(c):
                 v = emf  # open windings: no current
             else:
-                i = c.torque_nm / (m.gear_ratio * m.gear_efficiency * m.torque_constant_nm_per_a)
+                i = c.torque_nm / m.torque_constant_nm_per_a
                 v = m.resistance_ohm * i + emf
             volts[c.wheel] = max(-v_bus, min(v_bus, v))
         return volts
@@ -421,7 +421,7 @@ class CanEmulator:
                 turns, speed * m.gear_ratio / (2.0 * math.pi)))
         elif kind == "iq":
             setpoint = 0.0 if self._odrive_output_zero(c) else \
-                c.torque_nm / (m.gear_ratio * m.gear_efficiency * m.torque_constant_nm_per_a)
+                c.torque_nm / m.torque_constant_nm_per_a
             self._out(c, can_odrive.GET_IQ, can_odrive.encode_iq(setpoint, current))
         elif kind == "bus":
             v_bus = self._bus_voltage(c)

@@ -2,9 +2,9 @@
 
 The ODrive has no voltage setpoint, so each wheel's voltage command V becomes the torque the same
 DC-motor law of the plant gives at the measured speed:
-``torque_wheel = gear x efficiency x k_t (V - k_e w_motor) / R`` with ``w_motor = gear x w_wheel``
-(N m at the wheel: the ODrive's ``motor.config.torque_constant`` is set to k_t x gear x efficiency,
-its encoder is on the motor). Activate: Clear_Errors, Set_Controller_Mode(torque, passthrough),
+``torque_motor = k_t (V - k_e w_motor) / R`` with ``w_motor = gear x w_wheel`` (N m at the motor
+shaft, as the firmware's torque setpoint is: set the ODrive's ``motor.config.torque_constant`` to
+the motor's k_t; its encoder is on the motor). Activate: Clear_Errors, Set_Controller_Mode(torque, passthrough),
 Set_Input_Torque(0), Set_Axis_State(CLOSED_LOOP_CONTROL). Feedback: Heartbeat (axis error and
 state), Get_Encoder_Estimates (turns and turns/s of the motor), Get_Iq, Get_Bus_Voltage_Current
 (cyclic messages enabled on the ODrive: heartbeat, encoder, iq and bus_vi rates). Heartbeat and
@@ -30,11 +30,11 @@ if TYPE_CHECKING:
     from ..physics.params import MotorParams, RoverParams
 
 
-def wheel_torque_for(volts: float, wheel_rad_s: float, motor: MotorParams) -> float:
-    """Wheel torque (N m) of the DC-motor law at voltage ``volts`` and wheel speed ``wheel_rad_s``."""
+def motor_torque_for(volts: float, wheel_rad_s: float, motor: MotorParams) -> float:
+    """Motor-shaft torque (N m) of the DC-motor law at voltage ``volts`` and wheel speed ``wheel_rad_s``."""
     w_motor = motor.gear_ratio * wheel_rad_s
     current_a = (volts - motor.back_emf_v_s_per_rad * w_motor) / motor.resistance_ohm
-    return motor.gear_ratio * motor.gear_efficiency * motor.torque_constant_nm_per_a * current_a
+    return motor.torque_constant_nm_per_a * current_a
 
 
 class OdriveBackend(CanBackend):
@@ -128,7 +128,7 @@ class OdriveBackend(CanBackend):
         m = self.params.motor
         for k, v in enumerate(volts):
             speed = self.wheels[k].velocity_rad_s
-            torque = wheel_torque_for(v, speed if math.isfinite(speed) else 0.0, m)
+            torque = motor_torque_for(v, speed if math.isfinite(speed) else 0.0, m)
             self.last_torque_nm[k] = torque
             out.append(self._msg(k, fr.SET_INPUT_TORQUE, fr.encode_set_input_torque(torque)))
         return out

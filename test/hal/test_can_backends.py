@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from rocker_bogie_sim.hal import BackendConfigError, BackendFault, State, can_odrive, can_vesc
 from rocker_bogie_sim.hal.can_backend import SEND_ATTEMPTS
-from rocker_bogie_sim.hal.odrive import wheel_torque_for
+from rocker_bogie_sim.hal.odrive import motor_torque_for
 from rocker_bogie_sim.hal.registry import backend_class
 from rocker_bogie_sim.hal.vesc import duty_for
 
@@ -73,10 +73,10 @@ def test_odrive_torque_is_the_motor_law(params):
     r.backend.write([6.0, 4.0, -2.0])  # the torque now, from the speeds the backend holds now
     for k, v in enumerate([6.0, 4.0, -2.0]):
         w = r.backend.wheels[k].velocity_rad_s
-        closed_form = m.gear_ratio * m.gear_efficiency * m.torque_constant_nm_per_a * \
+        closed_form = m.torque_constant_nm_per_a * \
             (v - m.back_emf_v_s_per_rad * m.gear_ratio * w) / m.resistance_ohm
         assert r.backend.last_torque_nm[k] == pytest.approx(closed_form, rel=1e-12)
-        assert wheel_torque_for(v, w, m) == pytest.approx(closed_form, rel=1e-12)
+        assert motor_torque_for(v, w, m) == pytest.approx(closed_form, rel=1e-12)
     r.emu.step(r.t)
     for k in range(3):
         assert r.emu.controllers[k].torque_nm == pytest.approx(r.backend.last_torque_nm[k], rel=1e-6)  # float32

@@ -92,7 +92,7 @@ def test_backend_drives_the_emulator_and_faults_to_zero(pair, params, fault):
             assert st["duty"][k] == pytest.approx(6.0 / params.can.supply_voltage_v, abs=1e-5)
         else:
             w = st["wheel_rad_s"][k]
-            law = m.gear_ratio * m.gear_efficiency * m.torque_constant_nm_per_a * \
+            law = m.torque_constant_nm_per_a * \
                 (6.0 - m.back_emf_v_s_per_rad * m.gear_ratio * w) / m.resistance_ohm
             assert st["torque_nm"][k] == pytest.approx(law, rel=0.02)
         assert fb.wheels[k].velocity_rad_s == pytest.approx(st["wheel_rad_s"][k], abs=2e-3)
