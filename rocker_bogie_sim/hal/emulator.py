@@ -8,9 +8,11 @@ wheel motion:
   the injected low voltage); no command for ``command_timeout_s`` releases the motor (duty 0), as
   the firmware's timeout does. Streams STATUS, STATUS_4 and STATUS_5 at ``feedback_rate_hz``.
   The emulation has no thermal model: temperatures stay at 25 degC.
-* ODrive (CAN Simple 0.6): Set_Axis_State, Set_Controller_Mode, Set_Input_Torque, Clear_Errors,
-  Estop. In CLOSED_LOOP_CONTROL with torque control, the motor-torque command is turned back into
-  the motor voltage that gives its current through the plant's motor law:
+* ODrive (CAN Simple 0.6): Set_Axis_State, Set_Controller_Mode, Set_Input_Torque, Set_Input_Vel,
+  Clear_Errors, Estop. In CLOSED_LOOP_CONTROL the axis makes a motor torque: the torque command
+  (torque control), or ``vel_gain (2 pi vel - w_motor) + torque_ff`` (velocity control, P only,
+  with the ODrive configured as ``odrive.py`` says: vel_gain = k_t k_e / R per rad/s). That torque
+  is turned back into the motor voltage that gives its current through the plant's motor law:
   ``i = torque / k_t``, ``V = R i + k_e w_motor`` (clamped to the bus voltage),
   recomputed every emulator step (1 ms) from the plant's wheel speed; the plant's own electrical
   state then settles on that current within L/R (0.1 ms). Otherwise the motor is open (zero current:
@@ -72,6 +74,8 @@ class Controller:
     drives_plant: bool
     duty: float = 0.0
     torque_nm: float = 0.0
+    vel_setpoint_rev_s: float = 0.0  # ODrive Set_Input_Vel (motor turns/s) and its torque feed-forward (N m)
+    torque_ff_nm: float = 0.0
     last_cmd_s: float = -math.inf
     axis_state: int = can_odrive.AXIS_STATE_IDLE
     axis_error: int = 0
@@ -196,7 +200,10 @@ class CanEmulator:
         s = self._snap
         return {
             "t": round(self.t_s, 6), "protocol": self.protocol, "ids": [c.cid for c in self.controllers],
-            "duty": [c.duty for c in self.controllers], "torque_nm": [c.torque_nm for c in self.controllers],
+            "duty": [c.duty for c in self.controllers],
+            "torque_nm": [self._odrive_torque_nm(c, self.params.motor.gear_ratio * float(s.joint_velocity[2 + c.wheel]))
+                          if self._odrive_armed(c) else 0.0 for c in self.controllers],
+            "vel_setpoint_rev_s": [c.vel_setpoint_rev_s for c in self.controllers],
             "axis_state": [c.axis_state for c in self.controllers],
             "axis_error": [c.axis_error for c in self.controllers],
             "zero_since_s": [c.zero_since_s for c in self.controllers],
@@ -304,8 +311,8 @@ class CanEmulator:
             c.axis_error = c.injected_error
         elif cmd == can_odrive.ESTOP:
             self._odrive_error(c, can_odrive.ERROR_ESTOP_REQUESTED)
-        elif cmd == can_odrive.SET_INPUT_VEL:  # velocity control is not emulated
-            c.torque_nm = 0.0
+        elif cmd == can_odrive.SET_INPUT_VEL:
+            c.vel_setpoint_rev_s, c.torque_ff_nm = can_odrive.decode_set_input_vel(data)
         self._mark(c, self._odrive_output_zero(c))
 
     def _odrive_error(self, c: Controller, bits: int) -> None:
@@ -314,9 +321,25 @@ class CanEmulator:
         if c.zero_since_s is None:
             c.zero_since_s = self.t_s
 
+    def _odrive_armed(self, c: Controller) -> bool:
+        return c.axis_state == can_odrive.AXIS_STATE_CLOSED_LOOP_CONTROL \
+            and c.control_mode in (can_odrive.CONTROL_MODE_TORQUE, can_odrive.CONTROL_MODE_VELOCITY)
+
     def _odrive_output_zero(self, c: Controller) -> bool:
-        return c.axis_state != can_odrive.AXIS_STATE_CLOSED_LOOP_CONTROL \
-            or c.control_mode != can_odrive.CONTROL_MODE_TORQUE or c.torque_nm == 0.0
+        """The commanded output is zero: disarmed, or a zero torque / zero velocity input."""
+        if not self._odrive_armed(c):
+            return True
+        if c.control_mode == can_odrive.CONTROL_MODE_TORQUE:
+            return c.torque_nm == 0.0
+        return c.vel_setpoint_rev_s == 0.0 and c.torque_ff_nm == 0.0
+
+    def _odrive_torque_nm(self, c: Controller, w_motor_rad_s: float) -> float:
+        """The motor torque an armed axis makes (N m at the motor shaft)."""
+        if c.control_mode == can_odrive.CONTROL_MODE_TORQUE:
+            return c.torque_nm
+        m = self.params.motor
+        vel_gain = m.torque_constant_nm_per_a * m.back_emf_v_s_per_rad / m.resistance_ohm  # N m per rad/s
+        return vel_gain * (2.0 * math.pi * c.vel_setpoint_rev_s - w_motor_rad_s) + c.torque_ff_nm
 
     def _bus_voltage(self, c: Controller) -> float:
         return self.params.can.supply_voltage_v if c.bus_v is None else c.bus_v
@@ -337,10 +360,10 @@ class CanEmulator:
                 continue
             w_motor = m.gear_ratio * float(self._snap.joint_velocity[2 + c.wheel])
             emf = m.back_emf_v_s_per_rad * w_motor
-            if self._odrive_output_zero(c):
+            if not self._odrive_armed(c):
                 v = emf  # open windings: no current
             else:
-                i = c.torque_nm / m.torque_constant_nm_per_a
+                i = self._odrive_torque_nm(c, w_motor) / m.torque_constant_nm_per_a
                 v = m.resistance_ohm * i + emf
             volts[c.wheel] = max(-v_bus, min(v_bus, v))
         return volts
@@ -420,8 +443,9 @@ class CanEmulator:
             self._out(c, can_odrive.GET_ENCODER_ESTIMATES, can_odrive.encode_encoder_estimates(
                 turns, speed * m.gear_ratio / (2.0 * math.pi)))
         elif kind == "iq":
-            setpoint = 0.0 if self._odrive_output_zero(c) else \
-                c.torque_nm / m.torque_constant_nm_per_a
+            w_motor = m.gear_ratio * float(s.joint_velocity[2 + k])
+            setpoint = self._odrive_torque_nm(c, w_motor) / m.torque_constant_nm_per_a if self._odrive_armed(c) \
+                else 0.0
             self._out(c, can_odrive.GET_IQ, can_odrive.encode_iq(setpoint, current))
         elif kind == "bus":
             v_bus = self._bus_voltage(c)

@@ -1,17 +1,29 @@
-"""ODrive backend, CAN Simple protocol of firmware 0.6: a torque command from the voltage command.
+"""ODrive backend, CAN Simple protocol of firmware 0.6: the voltage command through the DC-motor law.
 
-The ODrive has no voltage setpoint, so each wheel's voltage command V becomes the torque the same
-DC-motor law of the plant gives at the measured speed:
-``torque_motor = k_t (V - k_e w_motor) / R`` with ``w_motor = gear x w_wheel`` (N m at the motor
-shaft, as the firmware's torque setpoint is: set the ODrive's ``motor.config.torque_constant`` to
-the motor's k_t; its encoder is on the motor). Activate: Clear_Errors, Set_Controller_Mode(torque, passthrough),
-Set_Input_Torque(0), Set_Axis_State(CLOSED_LOOP_CONTROL). Feedback: Heartbeat (axis error and
+The ODrive has no voltage setpoint. Each wheel's voltage command V must act as the plant's DC
+motor does: ``torque_motor = k_t (V - k_e w_motor) / R`` (N m at the motor shaft, the firmware's
+unit: ``motor.config.torque_constant`` = k_t; the encoder is on the motor, ``w_motor = gear x
+w_wheel``). Two ways, chosen by ``can.odrive_control`` in the rover config:
+
+* ``velocity`` (default): that law is a proportional velocity loop,
+  ``(k_t k_e / R) (V / k_e - w_motor)``, so the ODrive runs it itself at its 8 kHz loop rate:
+  Set_Input_Vel(V / k_e, 0) with ``controller.config.vel_gain`` = 2 pi k_t k_e / R (N m per
+  turn/s) and ``vel_integrator_gain`` = 0. Exact, and immune to the host's timing.
+* ``torque``: the host evaluates the law at the measured speed each command tick and sends
+  Set_Input_Torque. The law's speed feedback then runs at the feedback rate with its delay. With
+  this motor (back-EMF damping n^2 k_t k_e / R = 14 N m s/rad at the wheel against about 0.1 kg m^2)
+  the mechanical time constant is about 7 ms, shorter than a 100 Hz loop's delay: the wheels
+  oscillate (seen over udp_multicast with the node at 100 Hz). Use it only with feedback and
+  commands much faster than that time constant.
+
+Activate: Clear_Errors, Set_Controller_Mode(velocity or torque, passthrough), a zero input,
+Set_Axis_State(CLOSED_LOOP_CONTROL). Feedback: Heartbeat (axis error and
 state), Get_Encoder_Estimates (turns and turns/s of the motor), Get_Iq, Get_Bus_Voltage_Current
 (cyclic messages enabled on the ODrive: heartbeat, encoder, iq and bus_vi rates). Heartbeat and
 encoder estimates must stay fresher than ``feedback_timeout_s``; an axis error, or an axis not in
 closed loop once ``feedback_timeout_s`` has passed since arming, is a fault.
-Fault: Set_Input_Torque(0), Set_Axis_State(IDLE), then Estop, on every node. Deactivate and close:
-torque 0, then IDLE. reset_fault: Clear_Errors and the activate sequence again.
+Fault: a zero input (Set_Input_Torque(0) or Set_Input_Vel(0, 0)), Set_Axis_State(IDLE), then Estop, on
+every node. Deactivate and close: the zero input, then IDLE. reset_fault: Clear_Errors and the activate sequence again.
 """
 
 from __future__ import annotations
@@ -28,6 +40,16 @@ from .errors import CommunicationError
 
 if TYPE_CHECKING:
     from ..physics.params import MotorParams, RoverParams
+
+
+def motor_velocity_setpoint_rev_s(volts: float, motor: MotorParams) -> float:
+    """The ODrive velocity setpoint (motor turns/s) whose P loop with vel_gain k_t k_e / R is the motor at V."""
+    return volts / motor.back_emf_v_s_per_rad / (2.0 * math.pi)
+
+
+def vel_gain_nm_per_rev_s(motor: MotorParams) -> float:
+    """The ODrive ``controller.config.vel_gain`` (N m per turn/s) that makes its velocity loop the DC motor."""
+    return 2.0 * math.pi * motor.torque_constant_nm_per_a * motor.back_emf_v_s_per_rad / motor.resistance_ohm
 
 
 def motor_torque_for(volts: float, wheel_rad_s: float, motor: MotorParams) -> float:
@@ -51,6 +73,7 @@ class OdriveBackend(CanBackend):
         self._heartbeat_s = [-math.inf, -math.inf, -math.inf]
         self._armed_s = math.inf  # no closed-loop check before the axes were asked for it
         self.last_torque_nm: list[float] = [0.0, 0.0, 0.0]
+        self._velocity_mode = params.can.odrive_control == "velocity"
 
     def _msg(self, k: int, cmd: int, data: bytes) -> can.Message:
         return can.Message(arbitration_id=fr.arbitration_id(self.options.ids[k], cmd), data=data,
@@ -105,8 +128,9 @@ class OdriveBackend(CanBackend):
         for k in range(len(self.options.ids)):
             out += [self._msg(k, fr.CLEAR_ERRORS, fr.encode_clear_errors(0)),
                     self._msg(k, fr.SET_CONTROLLER_MODE, fr.encode_set_controller_mode(
-                        fr.CONTROL_MODE_TORQUE, fr.INPUT_MODE_PASSTHROUGH)),
-                    self._msg(k, fr.SET_INPUT_TORQUE, fr.encode_set_input_torque(0.0)),
+                        fr.CONTROL_MODE_VELOCITY if self._velocity_mode else fr.CONTROL_MODE_TORQUE,
+                        fr.INPUT_MODE_PASSTHROUGH)),
+                    self._zero_input(k),
                     self._msg(k, fr.SET_AXIS_STATE, fr.encode_set_axis_state(fr.AXIS_STATE_CLOSED_LOOP_CONTROL))]
         return out
 
@@ -129,14 +153,23 @@ class OdriveBackend(CanBackend):
         for k, v in enumerate(volts):
             speed = self.wheels[k].velocity_rad_s
             torque = motor_torque_for(v, speed if math.isfinite(speed) else 0.0, m)
-            self.last_torque_nm[k] = torque
-            out.append(self._msg(k, fr.SET_INPUT_TORQUE, fr.encode_set_input_torque(torque)))
+            self.last_torque_nm[k] = torque  # velocity mode: what the ODrive's loop applies at that speed
+            if self._velocity_mode:
+                out.append(self._msg(k, fr.SET_INPUT_VEL,
+                                     fr.encode_set_input_vel(motor_velocity_setpoint_rev_s(v, m), 0.0)))
+            else:
+                out.append(self._msg(k, fr.SET_INPUT_TORQUE, fr.encode_set_input_torque(torque)))
         return out
+
+    def _zero_input(self, k: int) -> can.Message:
+        if self._velocity_mode:
+            return self._msg(k, fr.SET_INPUT_VEL, fr.encode_set_input_vel(0.0, 0.0))
+        return self._msg(k, fr.SET_INPUT_TORQUE, fr.encode_set_input_torque(0.0))
 
     def _stop_frames(self) -> list[can.Message]:
         self.last_torque_nm = [0.0, 0.0, 0.0]
         n = len(self.options.ids)
-        return [self._msg(k, fr.SET_INPUT_TORQUE, fr.encode_set_input_torque(0.0)) for k in range(n)] + \
+        return [self._zero_input(k) for k in range(n)] + \
                [self._msg(k, fr.SET_AXIS_STATE, fr.encode_set_axis_state(fr.AXIS_STATE_IDLE)) for k in range(n)]
 
     def _zero_frames(self) -> list[can.Message]:

@@ -71,6 +71,9 @@ class MotorParams:
     pole_pairs: int = 1
 
 
+ODRIVE_CONTROL_MODES = ("velocity", "torque")
+
+
 @dataclass(frozen=True)
 class CanParams:
     """What the CAN motor controllers and their emulator need beyond the motor (SI units)."""
@@ -78,6 +81,7 @@ class CanParams:
     supply_voltage_v: float = 24.0  # battery voltage the controllers see (the emulator's V_in)
     min_bus_voltage_v: float = 12.0  # below this a CAN backend faults (no duty can reach the command)
     max_duty: float = 0.95  # VESC duty-cycle limit (|duty| <= max_duty)
+    odrive_control: str = "velocity"  # ODrive: "velocity" (its own P loop is the motor law) or "torque" (host law)
 
 
 @dataclass(frozen=True)
@@ -238,8 +242,13 @@ def _can_params(tree: Mapping[str, Any]) -> CanParams:
         raise ConfigError("config field 'can' must be a mapping")
     _check_keys(tree["can"], "can", set(CanParams.__dataclass_fields__))
     defaults = CanParams()
-    values = {k: _number(tree, f"can.{k}", positive=True) if k in tree["can"] else getattr(defaults, k)
-              for k in CanParams.__dataclass_fields__}
+    values: dict[str, Any] = {k: _number(tree, f"can.{k}", positive=True) if k in tree["can"] else getattr(defaults, k)
+                              for k in CanParams.__dataclass_fields__ if k != "odrive_control"}
+    mode = tree["can"].get("odrive_control", defaults.odrive_control)
+    if mode not in ODRIVE_CONTROL_MODES:
+        raise ConfigError(f"config field 'can.odrive_control' = {mode!r} is unknown; allowed: "
+                          f"{', '.join(ODRIVE_CONTROL_MODES)}")
+    values["odrive_control"] = mode
     can = CanParams(**values)
     if can.max_duty > 1.0:
         raise ConfigError(f"config field 'can.max_duty' must be in (0, 1], got {can.max_duty}")

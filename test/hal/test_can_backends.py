@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterator
 
@@ -12,9 +13,10 @@ from hypothesis import strategies as st
 
 from rocker_bogie_sim.hal import BackendConfigError, BackendFault, State, can_odrive, can_vesc
 from rocker_bogie_sim.hal.can_backend import SEND_ATTEMPTS
-from rocker_bogie_sim.hal.odrive import motor_torque_for
+from rocker_bogie_sim.hal.odrive import motor_torque_for, motor_velocity_setpoint_rev_s, vel_gain_nm_per_rev_s
 from rocker_bogie_sim.hal.registry import backend_class
 from rocker_bogie_sim.hal.vesc import duty_for
+from rocker_bogie_sim.physics.rover_model import wheel_speed_closed_form
 
 from .rig import Rig
 
@@ -63,7 +65,51 @@ def test_vesc_feedback_is_erpm_over_pole_pairs_and_gear(params):
     r.close()
 
 
+def torque_mode(params):
+    return dataclasses.replace(params, can=dataclasses.replace(params.can, odrive_control="torque"))
+
+
+def test_odrive_velocity_mode_runs_the_motor_law_in_the_odrive(params):
+    """Default mode: Set_Input_Vel(V / k_e); the ODrive's P loop (vel_gain k_t k_e / R) is the DC motor,
+    so the wheels settle at the motor law's steady speed under their rolling-resistance load."""
+    m = params.motor
+    assert vel_gain_nm_per_rev_s(m) == pytest.approx(
+        2 * math.pi * m.torque_constant_nm_per_a * m.back_emf_v_s_per_rad / m.resistance_ohm, rel=1e-15)
+    r = Rig("odrive", params)
+    r.start()
+    assert [c.control_mode for c in r.emu.controllers] == [can_odrive.CONTROL_MODE_VELOCITY] * 3
+    volts = m.nominal_voltage_v
+    r.run(3.0, [volts] * 3)
+    load_nm = params.ground.rolling_resistance * params.mass_kg * params.gravity_m_s2 / 3 * params.wheel_radius_m
+    omega = wheel_speed_closed_form(params, volts, load_nm)
+    for k, c in enumerate(r.emu.controllers):
+        assert c.vel_setpoint_rev_s == pytest.approx(volts / m.back_emf_v_s_per_rad / (2 * math.pi), rel=1e-6)
+        assert motor_velocity_setpoint_rev_s(volts, m) * 2 * math.pi * m.back_emf_v_s_per_rad == \
+            pytest.approx(volts, rel=1e-12)
+        assert r.backend.read().wheels[k].velocity_rad_s == pytest.approx(omega, rel=0.02)
+    r.close()
+
+
+def test_odrive_velocity_mode_fault_sends_zero_velocity_idle_estop(params):
+    r = Rig("odrive", params)
+    spy = RecordingBus(r.channel)
+    r.backend._bus = spy
+    r.start()
+    r.run(0.1, [6.0, 6.0, 6.0])
+    before = len(spy.sent)
+    r.emu.inject("error", "front")
+    r.run(2 * PERIOD_S, [6.0, 6.0, 6.0])
+    assert r.backend.state is State.FAULT
+    after = [(m.arbitration_id >> 5, m.arbitration_id & 0x1F, bytes(m.data)) for m in spy.sent[before:]]
+    first_estop = next(i for i, f in enumerate(after) if f[1] == can_odrive.ESTOP)
+    zero = can_odrive.encode_set_input_vel(0.0, 0.0)
+    assert after[first_estop - 6:first_estop - 3] == [(n, can_odrive.SET_INPUT_VEL, zero) for n in (1, 2, 3)]
+    assert all(not r.emu.controllers[k].vel_setpoint_rev_s for k in range(3))
+    r.close()
+
+
 def test_odrive_torque_is_the_motor_law(params):
+    params = torque_mode(params)
     r = Rig("odrive", params)
     r.start()
     assert [c.axis_state for c in r.emu.controllers] == [can_odrive.AXIS_STATE_CLOSED_LOOP_CONTROL] * 3
@@ -218,7 +264,7 @@ def test_only_configured_ids_are_written(params, protocol):
     if protocol == "vesc":
         allowed = {cid | (can_vesc.SET_DUTY << 8) for cid in ids}
     else:
-        allowed = {(nid << 5) | cmd for nid in ids for cmd in (0x002, 0x007, 0x00B, 0x00E, 0x018)}
+        allowed = {(nid << 5) | cmd for nid in ids for cmd in (0x002, 0x007, 0x00B, 0x00D, 0x00E, 0x018)}
     assert spy.sent and {m.arbitration_id for m in spy.sent} <= allowed
     assert all(m.is_extended_id == (protocol == "vesc") for m in spy.sent)
 
@@ -332,7 +378,7 @@ def test_odrive_emulator_answers_remote_frames(params):
 
 
 def test_odrive_fault_sequence_is_torque_zero_then_idle_then_estop(params):
-    r = Rig("odrive", params)
+    r = Rig("odrive", torque_mode(params))
     spy = RecordingBus(r.channel)
     r.backend._bus = spy
     r.start()
