@@ -61,6 +61,10 @@ can:
   supply_voltage_v: 24.0              # battery: the controllers' bus voltage (24 V winding)
   min_bus_voltage_v: 12.0             # below it a CAN backend faults: the 12 V command limit is out of reach
   max_duty: 0.95                      # VESC duty-cycle limit
+  # ODrive: velocity = Set_Input_Vel(V / k_e) with the ODrive's vel_gain = 2 pi k_t k_e / R (N m per
+  # turn/s) and vel_integrator_gain 0: its own loop is the motor law. torque = Set_Input_Torque of the
+  # law at the measured speed, computed by the host (oscillates at a 100 Hz feedback rate: see hal/odrive.py).
+  odrive_control: velocity
 
 wheel_dynamics:
   inertia_kg_m2: 2.0e-3               # 0.3 kg rim-heavy wheel, 0.1 m radius (estimate)
