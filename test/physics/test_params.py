@@ -104,6 +104,7 @@ def test_motor_pole_pairs_and_can_section(params):
     ("can", "min_bus_voltage_v", 30.0, "can.min_bus_voltage_v' .* must be below"),
     ("can", "supply_voltage_v", -1.0, "can.supply_voltage_v' must be > 0"),
     ("can", "bitrate", 500000, r"unknown config field 'can\.bitrate'"),
+    ("can", "odrive_control", "current", r"can.odrive_control' = 'current' is unknown; allowed: velocity, torque"),
 ])
 def test_bad_can_fields_are_named(section, leaf, value, match):
     tree = copy.deepcopy(_tree())
