@@ -11,10 +11,10 @@ w_wheel``). Two ways, chosen by ``can.odrive_control`` in the rover config:
   turn/s) and ``vel_integrator_gain`` = 0. Exact, and immune to the host's timing.
 * ``torque``: the host evaluates the law at the measured speed each command tick and sends
   Set_Input_Torque. The law's speed feedback then runs at the feedback rate with its delay. With
-  this motor (back-EMF damping n^2 k_t k_e / R = 14 N m s/rad at the wheel against about 0.1 kg m^2)
-  the mechanical time constant is about 7 ms, shorter than a 100 Hz loop's delay: the wheels
-  oscillate (seen over udp_multicast with the node at 100 Hz). Use it only with feedback and
-  commands much faster than that time constant.
+  this motor (back-EMF damping n^2 k_t k_e / R = 14.3 N m s/rad at the wheel against 0.07-0.13 kg m^2,
+  rotor, wheel and a third of the body) the mechanical time constant is 5-9 ms, shorter than a
+  100 Hz loop's delay: the wheels oscillate (seen over udp_multicast with the node at 100 Hz).
+  Use it only with feedback and commands much faster than that time constant.
 
 Activate: Clear_Errors, Set_Controller_Mode(velocity or torque, passthrough), a zero input,
 Set_Axis_State(CLOSED_LOOP_CONTROL). Feedback: Heartbeat (axis error and
