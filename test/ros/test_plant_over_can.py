@@ -92,6 +92,8 @@ def test_a_silent_controller_faults_the_node_to_zero_and_reset_fault_recovers(ov
 
     errors = [s for d in h.diag for s in d.status if s.level == DiagnosticStatus.ERROR]
     assert errors and "middle" in errors[-1].message, "no ERROR naming the middle wheel on /diagnostics"
+    keys = {kv.key: kv.value for kv in errors[-1].values}
+    assert keys["backend_interface"] == "udp_multicast" and int(keys["backend_frames_tx"]) > 0
     assert all(v == 0.0 for v in h.motors[-1].voltage), list(h.motors[-1].voltage)
     assert h.call("/plant/reset_fault").success is False  # the middle wheel is still silent
     assert emu.ask("clear").startswith("ok clear")
