@@ -20,7 +20,7 @@ from .errors import RockerBogieError
 from .physics.params import RoverParams, load_params
 from .physics.rover_model import build_graph, build_model
 from .physics.scenario import Scenario, load_scenario, scenario_names
-from .physics.simulate import COLUMNS, Stepper, run_offline, stall_time, start_state
+from .physics.simulate import COLUMNS, DEFAULT_METHOD, METHODS, Stepper, run_offline, stall_time, start_state
 from .physics.terrain import parse_terrain
 
 
@@ -36,6 +36,9 @@ def add_commands(sub: Any, finite: Any) -> None:
     sim.add_argument("--config", metavar="FILE", help="rover YAML (default: the packaged config/rover.yaml)")
     sim.add_argument("--out", metavar="DIR", default="out", help="output folder (default: out)")
     sim.add_argument("--gif", action="store_true", help="also write animation.gif")
+    sim.add_argument("--method", choices=METHODS, default=None,
+                     help=f"offline integrator (default: {DEFAULT_METHOD} in C, lsoda without a C compiler; "
+                          "lsoda is scipy's solve_ivp, the reference)")
     sim.set_defaults(func=cmd_simulate)
 
     gr = sub.add_parser("graph", help="draw the rover's bond graph (Graphviz DOT)",
@@ -50,6 +53,8 @@ def add_commands(sub: Any, finite: Any) -> None:
                                     "offline simulation of each scenario and of the fixed-step stepper at 1 kHz.")
     be.add_argument("--config", metavar="FILE", help="rover YAML")
     be.add_argument("--stepper-seconds", type=finite, default=5.0, metavar="S", help="stepper run length (s)")
+    be.add_argument("--repeat", type=int, default=3, metavar="N",
+                    help="runs of the C integrator per scenario; the best is reported (default 3)")
     be.set_defaults(func=cmd_bench)
 
 
@@ -113,7 +118,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     wall = time.perf_counter()
     try:
         res = run_offline(params, sc.terrain, sc.voltage_v, sc.duration_s, x_rear_m=sc.x_rear_m, progress=progress,
-                          model=model)
+                          model=model, method=args.method)
     finally:
         bar.close()
     wall = time.perf_counter() - wall
@@ -130,6 +135,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "events": res.events,
         "error": res.error or None,
         "real_time_factor": float(traj["t"][-1] / wall) if wall > 0 else None,
+        "method": res.method,
     }
     write_outputs(out, traj, summary)
     from .analysis.sim_plots import save_all
@@ -220,17 +226,32 @@ def cmd_graph(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     params = load_params(args.config)
     flat_model = build_model(params, parse_terrain("flat"))
-    print(f"offline simulation (solve_ivp LSODA, rtol 1e-6, {flat_model.backend} "
-          "right-hand side), real-time factor = simulated s / wall s:")
+    methods = [DEFAULT_METHOD, "lsoda"] if flat_model.native is not None else ["lsoda"]
+    repeat = max(1, int(args.repeat))
+    print(f"offline simulation, rtol 1e-6, atol 1e-9, max step 20 ms, {flat_model.backend} right-hand side; "
+          f"real-time factor = simulated s / wall s (and / CPU s of the thread), best of {repeat} (lsoda: 1) runs, "
+          "model built and start state settled beforehand:")
     for name in scenario_names():
         sc = load_scenario(name)
         model = build_model(params, sc.terrain)
         t0 = time.perf_counter()
-        res = run_offline(params, sc.terrain, sc.voltage_v, sc.duration_s, x_rear_m=sc.x_rear_m, model=model)
-        wall = time.perf_counter() - t0
-        sim = float(res.traj["t"][-1])
-        print(f"  {name:<8} {sim:6.2f} s in {wall:6.2f} s: {sim / wall:8.1f}x real time"
-              f"  ({res.rhs_calls} rhs calls)" + (f"  [{res.error}]" if res.error else ""))
+        x0 = start_state(model, sc.x_rear_m)
+        settle_s = time.perf_counter() - t0
+        for method in methods:
+            wall = cpu = math.inf
+            for _ in range(repeat if method != "lsoda" else 1):
+                t0, c0 = time.perf_counter(), time.thread_time()
+                res = run_offline(params, sc.terrain, sc.voltage_v, sc.duration_s, model=model, method=method,
+                                  x0=x0)
+                wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.thread_time() - c0)
+            sim = float(res.traj["t"][-1])
+            label = method if method == "lsoda" else f"{method} (C)"
+            steps = (f", {res.steps} steps, {res.rejected} rejected, {res.jacobians} Jacobians, "
+                     f"{1e6 * cpu / max(res.steps + res.rejected, 1):.1f} us CPU per step") if method != "lsoda" else ""
+            print(f"  {name:<8} {label:<11} {sim:6.2f} s in {wall:7.3f} s: {sim / wall:8.1f}x real time "
+                  f"({sim / max(cpu, 1e-9):8.1f}x per CPU s)  ({res.rhs_calls} rhs calls{steps})"
+                  + (f"  [{res.error}]" if res.error else ""))
+        print(f"  {name:<8} start state (settle and statics, once per run): {1e3 * settle_s:.1f} ms")
     model = flat_model
     stepper = Stepper(model, start_state(model, 0.0), 1e-3)
     u = np.zeros(len(model.compiled.inputs))

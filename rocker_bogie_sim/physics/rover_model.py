@@ -97,12 +97,19 @@ def terrain_contact_function(terrain: Terrain) -> Callable[[float, float], tuple
         b: tuple[float, float, tuple[float, ...], bool] = (0.0, 0.0, segs[0], False)
         cand = []
         for seg in segs:
-            ax, ay, dx, dy, inv, _, _ = seg
+            ax, ay, dx, dy, inv, snx, sny = seg
             t = ((px - ax) * dx + (py - ay) * dy) * inv
             end = t <= 0.0 or t >= 1.0
-            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-            qx = ax + t * dx
-            qy = ay + t * dy
+            if end:
+                t = 0.0 if t < 0.0 else 1.0
+                qx = ax + t * dx
+                qy = ay + t * dy
+            else:
+                # Foot of the perpendicular from the normal component: a + t d would lose the
+                # last digits for long segments (|a| ~ 1e4 m), a noise that stalls adaptive steps.
+                h = (px - ax) * snx + (py - ay) * sny
+                qx = px - h * snx
+                qy = py - h * sny
             d2 = (px - qx) * (px - qx) + (py - qy) * (py - qy)
             cand.append((d2, qx, qy, seg, end))
             if d2 < best:
@@ -147,17 +154,27 @@ static void rb_one(const double* T, int nT, double px, double py, const double* 
 static void rb_closest(const double* s, double px, double py, double* qx, double* qy, double* d2, int* end) {
     double t = ((px - s[0]) * s[2] + (py - s[1]) * s[3]) * s[4];
     *end = t <= 0.0 || t >= 1.0;
-    t = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);
-    *qx = s[0] + t * s[2];
-    *qy = s[1] + t * s[3];
+    if (*end) {
+        t = t < 0.0 ? 0.0 : 1.0;
+        *qx = s[0] + t * s[2];
+        *qy = s[1] + t * s[3];
+    } else {  /* foot of the perpendicular from the normal component (no cancellation on long segments) */
+        double h = (px - s[0]) * s[5] + (py - s[1]) * s[6];
+        *qx = px - h * s[5];
+        *qy = py - h * s[6];
+    }
     *d2 = (px - *qx) * (px - *qx) + (py - *qy) * (py - *qy);
 }
 /* Same algorithm as terrain_contact_function in rover_model.py. */
+#define RB_CACHE 64
 static void terrain_contact(const double* T, int nT, double px, double py, double* o) {
     double best = 1e300, bqx = 0.0, bqy = 0.0, qx, qy, d2;
+    double cq[RB_CACHE][3];
+    int ce[RB_CACHE];
     int bi = 0, bend = 0, end;
     for (int i = 0; i < nT; ++i) {
         rb_closest(T + 7 * i, px, py, &qx, &qy, &d2, &end);
+        if (i < RB_CACHE) { cq[i][0] = qx; cq[i][1] = qy; cq[i][2] = d2; ce[i] = end; }
         if (d2 < best) { best = d2; bqx = qx; bqy = qy; bi = i; bend = end; }
     }
     rb_one(T, nT, px, py, T + 7 * bi, bqx, bqy, best, bend, o);
@@ -165,7 +182,8 @@ static void terrain_contact(const double* T, int nT, double px, double py, doubl
     int ci = -1, cend = 0;
     double sgn = o[0] >= 0.0 ? 1.0 : -1.0;
     for (int i = 0; i < nT; ++i) {
-        rb_closest(T + 7 * i, px, py, &qx, &qy, &d2, &end);
+        if (i < RB_CACHE) { qx = cq[i][0]; qy = cq[i][1]; d2 = cq[i][2]; end = ce[i]; }  /* first pass's */
+        else rb_closest(T + 7 * i, px, py, &qx, &qy, &d2, &end);
         if (d2 >= second || d2 > 1.0) continue;
         double dist = sqrt(d2);
         if (dist <= 1e-12) continue;

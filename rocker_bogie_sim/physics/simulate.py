@@ -1,7 +1,11 @@
 """Running the rover model: an adaptive stiff solver offline, a fixed-step stepper in real time.
 
 Both integrate the same generated ``f(t, x, u)`` (:mod:`.rover_model`). The offline runner
-uses ``scipy.integrate.solve_ivp`` (LSODA, stiff/non-stiff switching); the real-time
+uses, with the C backend, an adaptive Rosenbrock method in C (``rbs_ros`` in
+:mod:`.bondgraph.native`: RODAS4 by default, a finite-difference Jacobian per step, error
+control on rtol/atol, samples from a cubic Hermite interpolant, the blow-up checks at each
+sample), many steps per call; ``method="lsoda"`` (and the Python backend) uses
+``scipy.integrate.solve_ivp`` (LSODA, stiff/non-stiff switching) instead. The real-time
 :class:`Stepper` takes fixed steps with a semi-implicit (symplectic) Euler method: momenta
 first, linearly implicit on their stiff diagonal rates (the motor's R/L, the traction
 stiffness seen by each wheel), then the displacements with the new velocities.
@@ -17,6 +21,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..errors import RockerBogieError
+from .bondgraph.native import METHODS as NATIVE_METHODS
+from .bondgraph.native import geometry_dependencies, jacobian_structure
 from .params import WHEELS, RoverParams
 from .rover_model import RoverModel, build_model, initial_state
 from .settle import settle
@@ -26,8 +32,18 @@ from .terrain import Terrain
 COLUMNS = ("t", "x_A", "y_A", "x_B", "y_B", "x_C", "y_C", "x_G", "y_G", "v_G", "rho", "beta", "phi",
            "omega_A", "omega_B", "omega_C", "i_A", "i_B", "i_C", "N_A", "N_B", "N_C", "T_A", "T_B", "T_C")
 _METHOD = "LSODA"
+METHODS = (*NATIVE_METHODS, "lsoda")
+"""Offline methods: the C Rosenbrock methods and scipy's LSODA (the reference)."""
+DEFAULT_METHOD = "rodas4"
+ATOL = 1e-9
+MAX_STEP_S = 0.02
+CHUNK_S = 0.25
+"""The offline runners integrate in chunks of this length (progress is reported after each)."""
 CHUNK_CALL_BUDGET = 40_000
-"""RHS calls the adaptive solver may spend on one 0.25 s chunk before the stepper takes over."""
+"""RHS calls LSODA may spend on one 0.25 s chunk before the stepper takes over."""
+NATIVE_CHUNK_CALL_BUDGET = 400_000
+"""The same budget for the C integrator (its calls are about 10x cheaper)."""
+
 FALLBACK_DT_S = 2.5e-4
 MAX_PENETRATION_M = 0.05
 """A wheel sunk deeper than this into the ground means the integration has blown up."""
@@ -45,6 +61,10 @@ class RunResult:
     rhs_calls: int = 0
     events: list[dict[str, object]] = field(default_factory=list)
     fallback_chunks: int = 0  # chunks the offline runner had to integrate with the fixed-step stepper
+    method: str = ""  # the offline integrator that ran ("rodas4", "lsoda", ...)
+    steps: int = 0  # accepted steps (C integrator)
+    rejected: int = 0  # rejected steps (C integrator)
+    jacobians: int = 0  # Jacobian evaluations (C integrator)
 
 
 def start_state(model: RoverModel, x_rear_m: float) -> np.ndarray:
@@ -128,12 +148,18 @@ class Stepper:
 
 def _record(model: RoverModel, ts: np.ndarray, xs: np.ndarray, us: np.ndarray) -> tuple[dict, dict]:
     c = model.compiled
-    p = model.params
     n = len(ts)
     probes = np.empty((n, len(c.probes)))
     dx = np.empty(len(c.states))
     for k in range(n):
         model.rhs(float(ts[k]), np.ascontiguousarray(xs[:, k]), np.ascontiguousarray(us[:, k]), dx, probes[k])
+    return _tables(model, ts, xs, probes)
+
+
+def _tables(model: RoverModel, ts: np.ndarray, xs: np.ndarray, probes: np.ndarray) -> tuple[dict, dict]:
+    """Trajectory columns and probe series from states (n_states x n) and probes (n x n_probes)."""
+    c = model.compiled
+    p = model.params
     col = {name: probes[:, i] for i, name in enumerate(c.probes)}
     m = p.motor
     j_eq = p.wheel_inertia_kg_m2 + m.gear_ratio ** 2 * m.rotor_inertia_kg_m2
@@ -178,23 +204,137 @@ def _check(model: RoverModel, t: float, x: np.ndarray, u: np.ndarray) -> str:
 
 def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float], np.ndarray] | float,
                 duration_s: float, x_rear_m: float = 0.0, sample_hz: float = 200.0, rtol: float = 1e-6,
-                progress: Callable[[float], None] | None = None, model: RoverModel | None = None) -> RunResult:
-    """Simulate with solve_ivp (LSODA) and sample the result at ``sample_hz``.
+                progress: Callable[[float], None] | None = None, model: RoverModel | None = None,
+                method: str | None = None, x0: np.ndarray | None = None) -> RunResult:
+    """Simulate with an adaptive stiff integrator and sample the result at ``sample_hz``.
 
-    ``voltage`` is a constant (V, every motor) or a function of t giving (u_A, u_B, u_C).
-    A blow-up stops the run; the samples up to it are kept and the message is in ``error``.
+    ``voltage`` is a constant (V, every motor) or a function of t giving (u_A, u_B, u_C);
+    the C integrator interpolates a function linearly between the sample times.
+    ``method``: one of :data:`METHODS`; default the C RODAS4 when the model has the C
+    backend, else LSODA. ``x0``: the start state (default: :func:`start_state` at
+    ``x_rear_m``). A blow-up stops the run; the samples up to it are kept and the message is
+    in ``error``.
     """
     if not (math.isfinite(duration_s) and 0.0 < duration_s <= 600.0):
         raise RockerBogieError(f"duration {duration_s} s is out of range: use 0 < duration <= 600")
+    if not (math.isfinite(sample_hz) and 0.0 < sample_hz and duration_s * sample_hz <= 1e6):
+        raise RockerBogieError(f"sample rate {sample_hz} Hz is out of range: use 0 < rate, at most 1e6 samples")
     model = model or build_model(params, terrain)
-    x0 = start_state(model, x_rear_m)
+    if method is None:
+        method = DEFAULT_METHOD if model.native is not None else "lsoda"
+    method = method.lower()
+    if method not in METHODS:
+        raise RockerBogieError(f"unknown method '{method}': use one of {', '.join(METHODS)}")
+    if method != "lsoda" and model.native is None:
+        raise RockerBogieError(f"method '{method}' needs the C backend (no C compiler): use method 'lsoda'")
+    x0 = start_state(model, x_rear_m) if x0 is None else np.array(x0, dtype=float)
     if callable(voltage):
         volts: Callable[[float], np.ndarray] = voltage
+        const: np.ndarray | None = None
     else:
         if not math.isfinite(voltage):
             raise RockerBogieError(f"voltage {voltage} V must be finite")
-        const = np.array([voltage] * 3)
+        const = np.array([voltage] * 3, dtype=float)
         volts = lambda t: const  # noqa: E731
+    if method == "lsoda":
+        return _run_lsoda(model, volts, x0, duration_s, sample_hz, rtol, progress)
+    return _run_native(model, volts, const, x0, duration_s, sample_hz, rtol, progress, method)
+
+
+def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: np.ndarray | None, x0: np.ndarray,
+                duration_s: float, sample_hz: float, rtol: float, progress: Callable[[float], None] | None,
+                method: str) -> RunResult:
+    """The run with the C Rosenbrock integrator, one call per chunk of :data:`CHUNK_S`."""
+    native = model.native
+    assert native is not None
+    c = model.compiled
+    n, n_pr, n_u = len(c.states), len(c.probes), len(c.inputs)
+    n_samp = max(1, round(duration_s * sample_hz))
+    ts = np.linspace(0.0, duration_s, n_samp + 1)
+    xs = np.empty((n_samp + 1, n))
+    pr = np.empty((n_samp + 1, n_pr))
+    if const is not None:
+        u_tab = np.zeros((1, n_u))
+        u_tab[0, :3] = const
+        u_t = np.zeros(1)
+    else:
+        u_tab = np.zeros((n_samp + 1, n_u))
+        for k, tk in enumerate(ts):
+            u_tab[k, :3] = volts(float(tk))
+        u_t = ts
+    u0 = np.ascontiguousarray(u_tab[0])
+    xs[0] = x0
+    model.rhs(0.0, np.ascontiguousarray(x0), u0, np.empty(n), pr[0])
+    cols, pat, geo, pen = _native_indices(model)
+    code = NATIVE_METHODS[method]
+    io = np.zeros(3)
+    stats = np.zeros(7, dtype=np.int64)
+    x = np.array(x0, dtype=float)
+    per_chunk = max(1, round(CHUNK_S * sample_hz))
+    k, error, fallback, extra_calls = 0, "", 0, 0
+    while k < n_samp and not error:
+        k1 = min(n_samp, k + per_chunk)
+        t_end = float(ts[k1])
+        budget = int(NATIVE_CHUNK_CALL_BUDGET * max(t_end - ts[k], 1.0 / sample_hz) / CHUNK_S)
+        x_start, io_start = x.copy(), io.copy()
+        n_ok = native.ros(code, io, x, t_end, u_tab, u_t, ts[k + 1:k1 + 1], xs[k + 1:k1 + 1], pr[k + 1:k1 + 1], rtol,
+                          ATOL, MAX_STEP_S, cols, pat, geo, pen, MAX_PENETRATION_M, budget, stats)
+        status = int(stats[5])
+        if status == 4:
+            # Chattering contacts can make the adaptive steps crawl: this chunk is integrated
+            # with the fixed-step semi-implicit stepper at a fine step, as the LSODA path does.
+            sol = _stepper_chunk(model, volts, x_start, ts[k:k1 + 1], FALLBACK_DT_S)
+            fallback += 1
+            extra_calls += round((t_end - ts[k]) / FALLBACK_DT_S)
+            u, n_ok = np.zeros(n_u), 0
+            for j in range(1, sol.y.shape[1]):
+                u[:3] = volts(float(ts[k + j]))
+                error = _check(model, float(ts[k + j]), sol.y[:, j], u)
+                if error:
+                    break
+                xs[k + j] = sol.y[:, j]
+                model.rhs(float(ts[k + j]), np.ascontiguousarray(xs[k + j]), u, np.empty(n), pr[k + j])
+                n_ok = j
+            x = sol.y[:, -1].copy()
+            io[:] = io_start
+            io[0], io[1] = t_end, 0.0
+        elif status in (1, 2):
+            u = np.zeros(n_u)
+            j = k + 1 + n_ok
+            u[:3] = volts(float(ts[j]))
+            error = _check(model, float(ts[j]), xs[j], u) or f"numerical blow-up at t = {ts[j]:.4f} s"
+        elif status != 0:
+            error = f"integrator failed at t = {io[2]:.4f} s: step size too small"
+        k += n_ok
+        if progress is not None:
+            progress(float(ts[k]))
+    m = k + 1
+    traj, extra = _tables(model, ts[:m], xs[:m].T, pr[:m])
+    return RunResult(traj=traj, extra=extra, error=error, rhs_calls=int(stats[2]) + extra_calls,
+                     events=detect_events(traj, extra), fallback_chunks=fallback, method=method,
+                     steps=int(stats[0]), rejected=int(stats[1]), jacobians=int(stats[3]))
+
+
+def _native_indices(model: RoverModel) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The Jacobian's column groups and structure, the geometry's state dependencies and the
+    penetration probes' indices (once per model)."""
+    native = model.native
+    assert native is not None
+    cached = native.rbs_indices
+    if cached is not None:
+        return cached  # type: ignore[return-value]
+    c = model.compiled
+    cols, pat = jacobian_structure(c.equations, c.states)
+    pen = np.array([c.probes.index(f"pen_{w}") for w in WHEELS], dtype=np.int32)
+    geo = geometry_dependencies(c.equations, c.states, c.inputs, c.parameters)
+    out = (cols, np.ascontiguousarray(pat), geo, pen)
+    native.rbs_indices = out
+    return out
+
+
+def _run_lsoda(model: RoverModel, volts: Callable[[float], np.ndarray], x0: np.ndarray, duration_s: float,
+               sample_hz: float, rtol: float, progress: Callable[[float], None] | None) -> RunResult:
+    """The run with solve_ivp (LSODA) in chunks, the reference (and the path without a C compiler)."""
     u = np.zeros(len(model.compiled.inputs))
     dx = np.empty(len(model.states))
     calls = [0]
@@ -209,7 +349,7 @@ def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float]
             raise _TooStiff
         return dx.copy()
 
-    chunk = 0.25
+    chunk = CHUNK_S
     fallback_chunks = [0]
     ts_all, xs_all = [0.0], [x0]
     t, x = 0.0, x0
@@ -220,8 +360,8 @@ def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float]
         t_eval = np.linspace(t, t_end, n_out)
         budget[0] = calls[0] + int(CHUNK_CALL_BUDGET * (t_end - t) / chunk)
         try:
-            sol = solve_ivp(f, (t, t_end), x, method=_METHOD, t_eval=t_eval, rtol=rtol, atol=1e-9,
-                            max_step=0.02)
+            sol = solve_ivp(f, (t, t_end), x, method=_METHOD, t_eval=t_eval, rtol=rtol, atol=ATOL,
+                            max_step=MAX_STEP_S)
         except _TooStiff:
             # Chattering contacts (a wheel against a face) make the adaptive solver crawl: this
             # chunk is integrated with the fixed-step semi-implicit stepper at a fine step.
@@ -248,7 +388,7 @@ def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float]
         us[:3, k] = volts(float(tk))
     traj, extra = _record(model, ts, xs, us)
     return RunResult(traj=traj, extra=extra, error=error, rhs_calls=calls[0], events=detect_events(traj, extra),
-                     fallback_chunks=fallback_chunks[0])
+                     fallback_chunks=fallback_chunks[0], method="lsoda")
 
 
 class _TooStiff(Exception):
@@ -304,7 +444,28 @@ def run_stepper(params: RoverParams, terrain: Terrain, voltage_v: float, duratio
 
 
 def _debounced(flags: np.ndarray, hold: int) -> np.ndarray:
-    """The boolean series with changes that last fewer than ``hold`` samples removed."""
+    """The boolean series with changes that last fewer than ``hold`` samples removed.
+
+    Sample k (k >= 1) takes over its value when the next ``hold`` samples (as many as there
+    are) all share it; otherwise the value held before stays. Vectorised: the value at k is
+    the one of the last sample <= k that qualified (sample 0 when none did).
+    """
+    flags = np.asarray(flags, dtype=bool)
+    n = len(flags)
+    if n == 0:
+        return flags.copy()
+    idx = np.arange(n)
+    changes = np.nonzero(flags[1:] != flags[:-1])[0] + 1  # first index of each new run
+    pos = np.searchsorted(changes, idx, side="right")
+    run_end = np.append(changes, n)[pos]  # first index after the run that holds k
+    ok = run_end >= np.minimum(idx + hold, n)
+    ok[0] = True
+    last = np.maximum.accumulate(np.where(ok, idx, 0))
+    return flags[last]
+
+
+def _debounced_reference(flags: np.ndarray, hold: int) -> np.ndarray:
+    """The loop :func:`_debounced` vectorises (kept for its test)."""
     out = flags.copy()
     state = bool(flags[0])
     k = 1
@@ -333,15 +494,13 @@ def detect_events(traj: dict[str, np.ndarray], extra: dict[str, np.ndarray], ang
         alpha = extra[f"alpha_{w}"]
         off = _debounced(np.abs(alpha - alpha[0]) > thr, hold)
         contact = _debounced(traj[f"N_{w}"] > 1e-3, hold)
-        for k in range(1, len(t)):
-            if off[k] and not off[k - 1]:
-                events.append({"time": float(t[k]), "wheel": WHEEL_NAMES[w], "what": "meets the obstacle"})
-            elif off[k - 1] and not off[k]:
-                events.append({"time": float(t[k]), "wheel": WHEEL_NAMES[w], "what": "tops the edge"})
-            if contact[k - 1] and not contact[k]:
-                events.append({"time": float(t[k]), "wheel": WHEEL_NAMES[w], "what": "leaves the ground"})
-            elif contact[k] and not contact[k - 1]:
-                events.append({"time": float(t[k]), "wheel": WHEEL_NAMES[w], "what": "touches down"})
+        found: list[tuple[int, int, str]] = []  # (sample, 0 angle / 1 contact, what)
+        for k in (np.nonzero(off[1:] != off[:-1])[0] + 1).tolist():
+            found.append((k, 0, "meets the obstacle" if off[k] else "tops the edge"))
+        for k in (np.nonzero(contact[1:] != contact[:-1])[0] + 1).tolist():
+            found.append((k, 1, "touches down" if contact[k] else "leaves the ground"))
+        for k, _, what in sorted(found):
+            events.append({"time": float(t[k]), "wheel": WHEEL_NAMES[w], "what": what})
     events.sort(key=lambda e: float(e["time"]))  # type: ignore[arg-type]
     return events
 

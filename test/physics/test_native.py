@@ -46,3 +46,17 @@ def test_c_stepper_loop_matches_the_python_stepper():
         b.step(u)
     assert np.allclose(a.x, b.x, rtol=1e-9, atol=1e-9)
     assert a.t == pytest.approx(b.t)
+
+
+def test_strided_arrays_are_read_and_written_correctly():
+    """scipy's finite-difference Jacobians pass columns of a matrix: the C call must not read them as packed."""
+    model = build_model(PARAMS, flat())
+    x0 = start_state(model, 0.0)
+    u = np.array([9.5, 9.5, 9.5, 0.0, 0.0, 0.0])
+    cols = np.tile(x0[:, None], (1, 3))
+    outs = np.zeros((len(x0), 2))
+    ref = np.empty(len(x0))
+    model.native.rhs(0.0, np.ascontiguousarray(x0), u, ref, None)  # type: ignore[union-attr]
+    model.native.rhs(0.0, cols[:, 1], u, outs[:, 0], None)  # type: ignore[union-attr]
+    assert np.array_equal(outs[:, 0], ref)
+    assert np.all(outs[:, 1] == 0.0)
