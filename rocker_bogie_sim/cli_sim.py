@@ -20,7 +20,16 @@ from .errors import RockerBogieError
 from .physics.params import RoverParams, load_params
 from .physics.rover_model import build_graph, build_model
 from .physics.scenario import Scenario, load_scenario, scenario_names
-from .physics.simulate import COLUMNS, DEFAULT_METHOD, METHODS, Stepper, run_offline, stall_time, start_state
+from .physics.simulate import (
+    COLUMNS,
+    DEFAULT_METHOD,
+    MAX_STEP_S,
+    METHODS,
+    Stepper,
+    run_offline,
+    stall_time,
+    start_state,
+)
 from .physics.terrain import parse_terrain
 
 
@@ -53,6 +62,8 @@ def add_commands(sub: Any, finite: Any) -> None:
                                     "offline simulation of each scenario and of the fixed-step stepper at 1 kHz.")
     be.add_argument("--config", metavar="FILE", help="rover YAML")
     be.add_argument("--stepper-seconds", type=finite, default=5.0, metavar="S", help="stepper run length (s)")
+    be.add_argument("--max-step", type=finite, default=MAX_STEP_S, metavar="S",
+                    help=f"longest integrator step (s; default {MAX_STEP_S}, as the simulate command)")
     be.add_argument("--repeat", type=int, default=3, metavar="N",
                     help="runs of the C integrator per scenario; the best is reported (default 3)")
     be.set_defaults(func=cmd_bench)
@@ -228,7 +239,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     flat_model = build_model(params, parse_terrain("flat"))
     methods = [DEFAULT_METHOD, "lsoda"] if flat_model.native is not None else ["lsoda"]
     repeat = max(1, int(args.repeat))
-    print(f"offline simulation, rtol 1e-6, atol 1e-9, max step 20 ms, {flat_model.backend} right-hand side; "
+    if not 0.0 < args.max_step <= 1.0:
+        raise RockerBogieError(f"--max-step {args.max_step} is out of range: use 0 < S <= 1")
+    print(f"offline simulation, rtol 1e-6, atol 1e-9, max step {1e3 * args.max_step:g} ms, {flat_model.backend} "
+          "right-hand side; "
           f"real-time factor = simulated s / wall s (and / CPU s of the thread), best of {repeat} (lsoda: 1) runs, "
           "model built and start state settled beforehand:")
     for name in scenario_names():
@@ -242,7 +256,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
             for _ in range(repeat if method != "lsoda" else 1):
                 t0, c0 = time.perf_counter(), time.thread_time()
                 res = run_offline(params, sc.terrain, sc.voltage_v, sc.duration_s, model=model, method=method,
-                                  x0=x0)
+                                  x0=x0, max_step_s=args.max_step)
                 wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.thread_time() - c0)
             sim = float(res.traj["t"][-1])
             label = method if method == "lsoda" else f"{method} (C)"

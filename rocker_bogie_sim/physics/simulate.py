@@ -205,15 +205,17 @@ def _check(model: RoverModel, t: float, x: np.ndarray, u: np.ndarray) -> str:
 def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float], np.ndarray] | float,
                 duration_s: float, x_rear_m: float = 0.0, sample_hz: float = 200.0, rtol: float = 1e-6,
                 progress: Callable[[float], None] | None = None, model: RoverModel | None = None,
-                method: str | None = None, x0: np.ndarray | None = None) -> RunResult:
+                method: str | None = None, x0: np.ndarray | None = None,
+                max_step_s: float = MAX_STEP_S) -> RunResult:
     """Simulate with an adaptive stiff integrator and sample the result at ``sample_hz``.
 
     ``voltage`` is a constant (V, every motor) or a function of t giving (u_A, u_B, u_C);
     the C integrator interpolates a function linearly between the sample times.
     ``method``: one of :data:`METHODS`; default the C RODAS4 when the model has the C
     backend, else LSODA. ``x0``: the start state (default: :func:`start_state` at
-    ``x_rear_m``). A blow-up stops the run; the samples up to it are kept and the message is
-    in ``error``.
+    ``x_rear_m``). ``max_step_s``: the longest step either method takes (a guard against
+    stepping over a short contact; most of a steady run's steps are this long). A blow-up
+    stops the run; the samples up to it are kept and the message is in ``error``.
     """
     if not (math.isfinite(duration_s) and 0.0 < duration_s <= 600.0):
         raise RockerBogieError(f"duration {duration_s} s is out of range: use 0 < duration <= 600")
@@ -236,14 +238,16 @@ def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float]
             raise RockerBogieError(f"voltage {voltage} V must be finite")
         const = np.array([voltage] * 3, dtype=float)
         volts = lambda t: const  # noqa: E731
+    if not (math.isfinite(max_step_s) and 0.0 < max_step_s <= 1.0):
+        raise RockerBogieError(f"max step {max_step_s} s is out of range: use 0 < max step <= 1")
     if method == "lsoda":
-        return _run_lsoda(model, volts, x0, duration_s, sample_hz, rtol, progress)
-    return _run_native(model, volts, const, x0, duration_s, sample_hz, rtol, progress, method)
+        return _run_lsoda(model, volts, x0, duration_s, sample_hz, rtol, progress, max_step_s)
+    return _run_native(model, volts, const, x0, duration_s, sample_hz, rtol, progress, method, max_step_s)
 
 
 def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: np.ndarray | None, x0: np.ndarray,
                 duration_s: float, sample_hz: float, rtol: float, progress: Callable[[float], None] | None,
-                method: str) -> RunResult:
+                method: str, max_step_s: float) -> RunResult:
     """The run with the C Rosenbrock integrator, one call per chunk of :data:`CHUNK_S`."""
     native = model.native
     assert native is not None
@@ -278,7 +282,7 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
         budget = int(NATIVE_CHUNK_CALL_BUDGET * max(t_end - ts[k], 1.0 / sample_hz) / CHUNK_S)
         x_start, io_start = x.copy(), io.copy()
         n_ok = native.ros(code, io, x, t_end, u_tab, u_t, ts[k + 1:k1 + 1], xs[k + 1:k1 + 1], pr[k + 1:k1 + 1], rtol,
-                          ATOL, MAX_STEP_S, cols, pat, geo, pen, MAX_PENETRATION_M, budget, stats)
+                          ATOL, max_step_s, cols, pat, geo, pen, MAX_PENETRATION_M, budget, stats)
         status = int(stats[5])
         if status == 4:
             # Chattering contacts can make the adaptive steps crawl: this chunk is integrated
@@ -333,7 +337,8 @@ def _native_indices(model: RoverModel) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 
 def _run_lsoda(model: RoverModel, volts: Callable[[float], np.ndarray], x0: np.ndarray, duration_s: float,
-               sample_hz: float, rtol: float, progress: Callable[[float], None] | None) -> RunResult:
+               sample_hz: float, rtol: float, progress: Callable[[float], None] | None,
+               max_step_s: float) -> RunResult:
     """The run with solve_ivp (LSODA) in chunks, the reference (and the path without a C compiler)."""
     u = np.zeros(len(model.compiled.inputs))
     dx = np.empty(len(model.states))
@@ -361,7 +366,7 @@ def _run_lsoda(model: RoverModel, volts: Callable[[float], np.ndarray], x0: np.n
         budget[0] = calls[0] + int(CHUNK_CALL_BUDGET * (t_end - t) / chunk)
         try:
             sol = solve_ivp(f, (t, t_end), x, method=_METHOD, t_eval=t_eval, rtol=rtol, atol=ATOL,
-                            max_step=MAX_STEP_S)
+                            max_step=max_step_s)
         except _TooStiff:
             # Chattering contacts (a wheel against a face) make the adaptive solver crawl: this
             # chunk is integrated with the fixed-step semi-implicit stepper at a fine step.
