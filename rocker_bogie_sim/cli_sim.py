@@ -241,8 +241,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     repeat = max(1, int(args.repeat))
     if not 0.0 < args.max_step <= 1.0:
         raise RockerBogieError(f"--max-step {args.max_step} is out of range: use 0 < S <= 1")
-    print(f"offline simulation, rtol 1e-6, atol 1e-9, max step {1e3 * args.max_step:g} ms, {flat_model.backend} "
-          "right-hand side; "
+    print(f"offline simulation, rtol 1e-6, atol 1e-9 (momenta 1e-7 in C), max step {1e3 * args.max_step:g} ms, "
+          f"{flat_model.backend} right-hand side; "
           f"real-time factor = simulated s / wall s (and / CPU s of the thread), best of {repeat} (lsoda: 1) runs, "
           "model built and start state settled beforehand:")
     for name in scenario_names():

@@ -36,6 +36,17 @@ METHODS = (*NATIVE_METHODS, "lsoda")
 """Offline methods: the C Rosenbrock methods and scipy's LSODA (the reference)."""
 DEFAULT_METHOD = "rodas4"
 ATOL = 1e-9
+"""Absolute tolerance of the displacements (m, rad) and the inductor fluxes (Wb)."""
+MOMENTUM_ATOL = 1e-7
+"""Absolute tolerance of the mechanical momenta (N s, N m s) in the C integrator: 1e-7 N m s on the
+0.02 kg m^2 bogie is 5e-6 rad/s. At 1e-9 the error control chases the bogie's rattle against a
+wall in the ditch (0.1-1 ms steps); the results agree with LSODA at 1e-9 either way (tests)."""
+
+
+def state_atol(model: RoverModel) -> np.ndarray:
+    """Per-state absolute tolerance: MOMENTUM_ATOL for the mechanical momenta, ATOL for the rest."""
+    return np.array([MOMENTUM_ATOL if s.startswith("p_I_") and not s.startswith("p_I_L") else ATOL
+                     for s in model.states])
 MAX_STEP_S = 0.02
 CHUNK_S = 0.25
 """The offline runners integrate in chunks of this length (progress is reported after each)."""
@@ -273,6 +284,7 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
     code = NATIVE_METHODS[method]
     io = np.zeros(3)
     stats = np.zeros(7, dtype=np.int64)
+    atol = state_atol(model)
     x = np.array(x0, dtype=float)
     per_chunk = max(1, round(CHUNK_S * sample_hz))
     k, error, fallback, extra_calls = 0, "", 0, 0
@@ -282,7 +294,7 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
         budget = int(NATIVE_CHUNK_CALL_BUDGET * max(t_end - ts[k], 1.0 / sample_hz) / CHUNK_S)
         x_start, io_start = x.copy(), io.copy()
         n_ok = native.ros(code, io, x, t_end, u_tab, u_t, ts[k + 1:k1 + 1], xs[k + 1:k1 + 1], pr[k + 1:k1 + 1], rtol,
-                          ATOL, max_step_s, cols, pat, geo, pen, MAX_PENETRATION_M, budget, stats)
+                          atol, max_step_s, cols, pat, geo, pen, MAX_PENETRATION_M, budget, stats)
         status = int(stats[5])
         if status == 4:
             # Chattering contacts can make the adaptive steps crawl: this chunk is integrated

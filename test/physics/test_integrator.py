@@ -71,8 +71,9 @@ def _integrate(m, lib, method: str, x0: np.ndarray, ts: np.ndarray, u: float, rt
     io = np.array([ts[0], 0.0, 0.0])
     stats = np.zeros(7, dtype=np.int64)
     x = x0.copy()
-    n_ok = lib.ros(METHODS[method], io, x, float(ts[-1]), np.array([[u]]), np.zeros(1), ts[1:], xs, pr, rtol, atol,
-                   0.02, cols, np.ascontiguousarray(pat), geo, np.zeros(0, dtype=np.int32), 1.0, 10**7, stats)
+    n_ok = lib.ros(METHODS[method], io, x, float(ts[-1]), np.array([[u]]), np.zeros(1), ts[1:], xs, pr, rtol,
+                   np.full(n, atol), 0.02, cols, np.ascontiguousarray(pat), geo, np.zeros(0, dtype=np.int32), 1.0,
+                   10**7, stats)
     assert stats[5] == 0 and n_ok == len(ts) - 1
     return xs, stats
 

@@ -230,7 +230,7 @@ static void rbs_hermite(double t0, double h, const double* y0, const double* f0,
  * io: [0] t (in/out), [1] h (in: proposed, out: next), [2] time of the failure
  * Samples at ts[0..n_s-1] (ts increasing, > t) are written to xs (n_s x N) and pr (n_s x NPR). */
 int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab, const double* u_t, int n_ut,
-            const double* ts, int n_s, double* xs, double* pr, double rtol, double atol, double h_max,
+            const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,
             const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
             long budget, long* stats, const double* Tseg, int nT) {
     rbs_tab tab;
@@ -302,7 +302,7 @@ int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab
             double v = x[i], e = 0.0;
             for (int j = 0; j < s; ++j) { v += tab.M[j] * K[j][i]; e += tab.E[j] * K[j][i]; }
             y1[i] = v;
-            double sc = atol + rtol * fmax(fabs(x[i]), fabs(v));
+            double sc = atol[i] + rtol * fmax(fabs(x[i]), fabs(v));
             e2 += (e / sc) * (e / sc);
         }
         double en = sqrt(e2 / RBS_N);
@@ -529,7 +529,7 @@ class NativeModel:
         self._steps.restype = None
         self._ros = self._lib.rbs_ros
         self._ros.argtypes = [ctypes.c_int, _P, _P, ctypes.c_double, _P, _P, ctypes.c_int, _P, ctypes.c_int, _P, _P,
-                              ctypes.c_double, ctypes.c_double, ctypes.c_double, _P, ctypes.c_int, _P, _P, _P,
+                              ctypes.c_double, _P, ctypes.c_double, _P, ctypes.c_int, _P, _P, _P,
                               ctypes.c_int, ctypes.c_double, ctypes.c_long, _P, _P, ctypes.c_int]
         self._ros.restype = ctypes.c_int
         self.terrain = np.ascontiguousarray(terrain_segments, dtype=float)
@@ -564,12 +564,13 @@ class NativeModel:
 
 
     def ros(self, method: int, io: np.ndarray, x: np.ndarray, t_end: float, u_tab: np.ndarray, u_t: np.ndarray,
-            ts: np.ndarray, xs: np.ndarray, pr: np.ndarray, rtol: float, atol: float, h_max: float,
+            ts: np.ndarray, xs: np.ndarray, pr: np.ndarray, rtol: float, atol: np.ndarray, h_max: float,
             cols: np.ndarray, pat: np.ndarray, geo_dep: np.ndarray, pen: np.ndarray, max_pen: float, budget: int,
             stats: np.ndarray) -> int:
         """Integrate from ``io[0]`` to ``t_end`` with the C Rosenbrock integrator (``rbs_ros``).
 
-        ``x`` (in/out) is the state; ``io`` = [t, proposed step, time of a failure] (in/out);
+        ``x`` (in/out) is the state; ``atol`` holds one absolute tolerance per state;
+        ``io`` = [t, proposed step, time of a failure] (in/out);
         samples at ``ts`` go to the rows of ``xs`` and ``pr`` (C-contiguous, float64); ``stats``
         (int64, 7) accumulates accepted and rejected steps, rhs calls, Jacobians and LU
         factorisations, and receives the status and the number of good samples. Inputs are
@@ -579,7 +580,7 @@ class NativeModel:
         (int32, n): the states the geometry depends on (:func:`geometry_dependencies`).
         """
         return self._ros(method, io.ctypes.data, x.ctypes.data, t_end, u_tab.ctypes.data, u_t.ctypes.data, len(u_t),
-                         ts.ctypes.data, len(ts), xs.ctypes.data, pr.ctypes.data, rtol, atol, h_max,
+                         ts.ctypes.data, len(ts), xs.ctypes.data, pr.ctypes.data, rtol, atol.ctypes.data, h_max,
                          cols.ctypes.data, len(cols), pat.ctypes.data, geo_dep.ctypes.data, pen.ctypes.data, len(pen),
                          max_pen, budget, stats.ctypes.data, self._t_ptr, self._n_seg)
 
