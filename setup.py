@@ -33,6 +33,7 @@ setup(
             "rocker-bogie-plant = rocker_bogie_sim.ros.plant_node:main",
             "rocker-bogie-controller = rocker_bogie_sim.ros.controller_node:main",
             "rocker-bogie-teleop = rocker_bogie_sim.ros.teleop_node:main",
+            "rocker-bogie-recorder = rocker_bogie_sim.ros.recorder_node:main",
         ],
     },
 )

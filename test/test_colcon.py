@@ -146,7 +146,7 @@ def test_install_layout_for_ros2_run(colcon_install: ColconInstall) -> None:
     exe = prefix / "lib" / PKG / EXE
     assert exe.is_file(), sorted(p.name for p in (prefix / "lib").rglob("*"))
     assert os.access(exe, os.X_OK), f"{exe} is not executable"
-    for node in ("plant", "controller", "teleop"):
+    for node in ("plant", "controller", "teleop", "recorder"):
         assert os.access(prefix / "lib" / PKG / node, os.X_OK), f"{node} is not installed where ros2 run looks"
     share = prefix / "share"
     for path in (share / "ament_index" / "resource_index" / "packages" / PKG,

@@ -1,0 +1,234 @@
+"""The ``recorder`` node: the project's topics (or a chosen list) into a rosbag2 bag, with rosbags.
+
+    recorder [-o DIR] [--storage mcap|sqlite3] [--topics T ...] [--split-size MB]
+             [--split-duration S] [--queue-size N] [--ros-args ...]
+
+The subscription callbacks only stamp each message with its receive time and put it on a
+bounded queue; one writer thread converts it to rosbags' classes (field by field, from the
+typestore built from rocker_bogie_msgs' installed ``.msg`` texts), serialises it with rosbags
+and writes it. A full queue drops the message and counts the drop; drops are reported at
+the end and written to metadata.yaml (custom_data). A topic enters the bag with its first
+message.
+
+Stopping: SIGINT or SIGTERM stop the subscriptions, the writer thread drains the queue and
+the bag is closed (summary, index, metadata.yaml): what was received is in the bag, so at
+most a message in flight per topic is lost. SIGKILL: the writer flushes every
+``--flush-interval`` seconds (an MCAP chunk written out, an sqlite3 commit), so the bag
+keeps everything up to the last flush; lost are the last interval's messages, the queue,
+the MCAP summary and metadata.yaml. ``rocker-bogie analyze`` reads such a bag by scanning
+it and ``rocker-bogie reindex DIR`` writes its metadata.yaml.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import queue
+import signal
+import sys
+import threading
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+from . import ensure_ament_environment
+
+ensure_ament_environment()
+
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.utilities import remove_ros_args  # noqa: E402
+
+from ..bag.convert import Converter  # noqa: E402
+from ..bag.types import PLANT_TOPICS, default_typestore, ensure_type  # noqa: E402
+from ..bag.writer import STORAGES, BagWriter, BagWriteError  # noqa: E402
+from ..errors import RockerBogieError  # noqa: E402
+from .spin import run_node  # noqa: E402
+
+_STOP = object()
+DISCOVERY_PERIOD_S = 0.5
+
+
+class RecorderConfigError(RockerBogieError):
+    """A recorder option is invalid."""
+
+
+def message_class(msgtype: str) -> Any:
+    """The rclpy class of 'pkg/msg/Name'."""
+    pkg, sub, name = msgtype.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{sub}"), name)
+    except (ImportError, AttributeError) as exc:
+        raise RecorderConfigError(f"message type {msgtype} is not installed ({exc})") from exc
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="recorder", description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("-o", "--output", metavar="DIR", help="bag folder (default: rosbag2_<date-time>)")
+    ap.add_argument("-s", "--storage", choices=STORAGES, default="mcap", help="storage (default: mcap)")
+    ap.add_argument("--topics", nargs="+", metavar="TOPIC",
+                    help="topics to record (default: the plant's and controller's: "
+                         + ", ".join(PLANT_TOPICS) + "); types of others are discovered")
+    ap.add_argument("--split-size", type=float, metavar="MB", help="start a new file after MB megabytes")
+    ap.add_argument("--split-duration", type=float, metavar="S", help="start a new file after S seconds")
+    ap.add_argument("--queue-size", type=int, default=10000, metavar="N",
+                    help="messages the writer queue holds before it drops (default 10000)")
+    ap.add_argument("--flush-interval", type=float, default=1.0, metavar="S",
+                    help="write pending data to the file every S seconds (default 1)")
+    ap.add_argument("--depth", type=int, default=1000, metavar="N", help="subscription depth (default 1000)")
+    args = ap.parse_args(argv)
+    if args.queue_size < 1:
+        ap.error("--queue-size must be at least 1")
+    if not 0.01 <= args.flush_interval <= 3600:
+        ap.error("--flush-interval must be 0.01 ... 3600 s")
+    for opt in ("split_size", "split_duration"):
+        v = getattr(args, opt)
+        if v is not None and not v > 0:
+            ap.error(f"--{opt.replace('_', '-')} must be positive")
+    return args
+
+
+class RecorderNode(Node):
+    def __init__(self, opts: argparse.Namespace) -> None:
+        super().__init__("recorder")
+        self.opts = opts
+        out = Path(opts.output or f"rosbag2_{datetime.now().strftime('%Y_%m_%d-%H_%M_%S')}")
+        self.store = default_typestore()
+        self.convert = Converter(self.store)
+        try:
+            self.bag = BagWriter(out, storage=opts.storage, store=self.store,
+                                 split_size_bytes=None if opts.split_size is None else int(opts.split_size * 1e6),
+                                 split_duration_s=opts.split_duration, flush_interval_s=opts.flush_interval)
+        except BagWriteError as exc:
+            raise RecorderConfigError(str(exc)) from exc
+        self.queue: queue.Queue[Any] = queue.Queue(maxsize=opts.queue_size)
+        self.received: dict[str, int] = {}
+        self.drops: dict[str, int] = {}
+        self.written: dict[str, int] = {}
+        self.high_water = 0
+        self.write_error: str | None = None
+        self._types: dict[str, str] = {}
+        self._subs: dict[str, Any] = {}
+        self._accepting = True
+        self._closed = False
+        wanted = opts.topics or list(PLANT_TOPICS)
+        self._pending: list[str] = []
+        for topic in wanted:
+            full = self.resolve_topic_name(topic)
+            msgtype = PLANT_TOPICS.get(full)
+            if msgtype is not None:
+                self._subscribe(full, msgtype)
+            else:
+                self._pending.append(full)
+        self._discovery = self.create_timer(DISCOVERY_PERIOD_S, self._discover) if self._pending else None
+        self._thread = threading.Thread(target=self._writer_loop, name="bag-writer", daemon=True)
+        self._thread.start()
+        print(f"recorder: recording {', '.join(self._subs) or '(none yet)'}"
+              + (f"; waiting for {', '.join(self._pending)}" if self._pending else "")
+              + f" to {self.bag.path} ({opts.storage})", flush=True)
+
+    # ----------------------------------------------------------------- subscriptions
+    def _subscribe(self, topic: str, msgtype: str, best_effort: bool = False) -> None:
+        ensure_type(self.store, msgtype)
+        cls = message_class(msgtype)
+        self._types[topic] = msgtype
+        self.received[topic] = self.drops[topic] = self.written[topic] = 0
+        qos = QoSProfile(depth=self.opts.depth, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
+                         else ReliabilityPolicy.RELIABLE)
+        self._subs[topic] = self.create_subscription(cls, topic, lambda m, t=topic: self._on_message(t, m), qos)
+
+    def _discover(self) -> None:
+        known = dict(self.get_topic_names_and_types())
+        for topic in list(self._pending):
+            types = known.get(topic)
+            if not types:
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            best_effort = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+                                              for i in infos)
+            try:
+                self._subscribe(topic, types[0], best_effort)
+            except RockerBogieError as exc:
+                self.get_logger().error(f"cannot record {topic}: {exc}")
+            else:
+                self.get_logger().info(f"recording {topic} ({types[0]})")
+            self._pending.remove(topic)
+        if not self._pending and self._discovery is not None:
+            self._discovery.cancel()
+
+    def _on_message(self, topic: str, msg: Any) -> None:
+        if not self._accepting:
+            return
+        self.received[topic] += 1
+        try:
+            self.queue.put_nowait((topic, time.time_ns(), msg))
+        except queue.Full:
+            self.drops[topic] += 1
+            if sum(self.drops.values()) == 1:
+                self.get_logger().warning("writer queue full: dropping messages (counted)")
+        else:
+            self.high_water = max(self.high_water, self.queue.qsize())
+
+    # ----------------------------------------------------------------- writer thread
+    def _writer_loop(self) -> None:
+        added: set[str] = set()
+        while True:
+            try:
+                item = self.queue.get(timeout=self.opts.flush_interval)
+            except queue.Empty:
+                if self.write_error is None:
+                    self.bag.flush()
+                continue
+            if item is _STOP:
+                return
+            if self.write_error is not None:
+                continue
+            topic, stamp, msg = item
+            try:
+                msgtype = self._types[topic]
+                if topic not in added:
+                    self.bag.add_topic(topic, msgtype)
+                    added.add(topic)
+                self.bag.write(topic, stamp, self.convert(msgtype, msg))
+                self.written[topic] += 1
+            except Exception as exc:  # a full disk, an unconvertible message: stop writing, say so
+                self.write_error = f"{type(exc).__name__}: {exc}"
+                print(f"recorder: error: writing {topic} failed: {self.write_error}; recording stopped",
+                      file=sys.stderr, flush=True)
+
+    # ----------------------------------------------------------------- shutdown
+    def stop(self) -> None:
+        """Drain the queue and close the bag (metadata.yaml); signals are ignored while it closes."""
+        if self._closed:
+            return
+        self._closed = True
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+        self._accepting = False
+        self.queue.put(_STOP)
+        self._thread.join()
+        drops = {t: n for t, n in self.drops.items() if n}
+        meta = self.bag.close(custom_data={"recorder_drops": str(sum(drops.values())),
+                                           **{f"recorder_drops{t.replace('/', '.')}": str(n)
+                                              for t, n in drops.items()}})
+        info = meta["rosbag2_bagfile_information"]
+        total = sum(self.written.values())
+        print(f"recorder: closed {self.bag.path}: {total} messages on "
+              f"{sum(1 for n in self.written.values() if n)} topics in {len(info['relative_file_paths'])} file(s); "
+              f"dropped {sum(drops.values())}"
+              + (f" ({', '.join(f'{t}: {n}' for t, n in drops.items())})" if drops else "")
+              + f"; queue high-water {self.high_water} of {self.opts.queue_size}", flush=True)
+        if self.write_error:
+            print(f"recorder: error: {self.write_error}", file=sys.stderr, flush=True)
+
+
+def main(args: list[str] | None = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    opts = parse_args(remove_ros_args(argv)[1:])
+    return run_node(lambda: RecorderNode(opts), "recorder", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
