@@ -365,40 +365,44 @@ def read_bag(path: str | Path, topics: set[str] | None = None,
 
 
 def reindex(path: str | Path) -> dict[str, Any]:
-    """Write metadata.yaml for a bag folder whose writer was killed (from what can be read of it)."""
-    from .writer import write_metadata
+    """Make a bag whose writer was killed whole again: every readable message is rewritten into
+    complete files (MCAP summary and index, or a closed sqlite3 database) and metadata.yaml is
+    written. The messages, their order and their timestamps are kept; the cut-off tail is gone.
+    """
+    from .writer import BagWriter
 
     p = Path(path)
     src = BagSource(p)
-    files: list[dict[str, Any]] = []
+    tmp = p.parent / f".{p.name}.reindex"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    storage = "sqlite3" if src.files[0].suffix == ".db3" else "mcap"
+    out = BagWriter(tmp, storage=storage, store=src.types.store, flush_interval_s=None)
+    n_files = 0
     for f in src.files:
-        sub = ReadReport()
-        counts: dict[str, int] = {}
-        typ: dict[str, str] = {}
-        t0, t1 = None, None
-        it = _sqlite_messages(f, _Types(), sub) if f.suffix == ".db3" else _McapScan(f, _Types(), sub).messages()
+        n_files += 1
+        if n_files > 1:
+            out.split_now()
+        it = _sqlite_messages(f, src.types, src.report) if f.suffix == ".db3" else \
+            _McapScan(f, src.types, src.report).messages()
         for m in it:
-            counts[m.topic] = counts.get(m.topic, 0) + 1
-            typ[m.topic] = m.msgtype
-            t0 = m.timestamp if t0 is None else min(t0, m.timestamp)
-            t1 = m.timestamp if t1 is None else max(t1, m.timestamp)
-        if f.parent != p:  # the file a killed writer left in its own folder
-            dst = p / f.name
-            f.replace(dst)
-            shutil.rmtree(f.parent)
-            f = dst
-        n = sum(counts.values())
-        entry = {"path": f.name, "starting_time": {"nanoseconds_since_epoch": t0 or 0},
-                 "duration": {"nanoseconds": (t1 or 0) - (t0 or 0)}, "message_count": n}
-        files.append({
-            "version": 9, "storage_identifier": "sqlite3" if f.suffix == ".db3" else "mcap",
-            "relative_file_paths": [f.name], "duration": entry["duration"], "starting_time": entry["starting_time"],
-            "message_count": n, "compression_format": "", "compression_mode": "", "files": [entry],
-            "custom_data": None, "ros_distro": "rosbags",
-            "_topics": [{"topic_metadata": {"name": t, "type": typ[t], "serialization_format": "cdr",
-                                            "offered_qos_profiles": [], "type_description_hash": ""},
-                         "message_count": c} for t, c in counts.items()],
-        })
-    if not files:
-        raise BagReadError(f"{p}: nothing to reindex")
-    return write_metadata(p, files)
+            if not src.types.ensure(m.msgtype):
+                continue
+            out.add_topic(m.topic, m.msgtype)
+            out.write_raw(m.topic, m.timestamp, m.data)
+    meta = out.close()
+    for f in src.files:
+        f.unlink()
+        if f.parent != p and not any(f.parent.iterdir()):
+            f.parent.rmdir()
+    for old in (p / "metadata.yaml", *p.glob("*-journal")):
+        old.unlink(missing_ok=True)
+    for new in tmp.iterdir():
+        new.replace(p / new.name.replace(tmp.name, p.name, 1))
+    tmp.rmdir()
+    info = meta["rosbag2_bagfile_information"]
+    info["relative_file_paths"] = [n.replace(tmp.name, p.name, 1) for n in info["relative_file_paths"]]
+    for e in info["files"]:
+        e["path"] = e["path"].replace(tmp.name, p.name, 1)
+    (p / "metadata.yaml").write_text(yaml.safe_dump(meta, default_flow_style=False, sort_keys=False))
+    return meta

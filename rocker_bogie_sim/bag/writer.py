@@ -71,7 +71,12 @@ class BagWriter:
         self._t0: int | None = None
         self._last_flush = time.monotonic()
         self.closed = False
-        self._open_next()
+
+    def _ensure_open(self) -> None:
+        # Opened at first use, so that a writer thread owns the storage (sqlite3 objects are
+        # bound to the thread that made them).
+        if self._writer is None and not self.closed:
+            self._open_next()
 
     # ------------------------------------------------------------------ files
     @property
@@ -117,6 +122,7 @@ class BagWriter:
             return
         if msgtype not in self.store.fielddefs:
             raise BagWriteError(f"message type {msgtype} of {topic} is not in the typestore")
+        self._ensure_open()
         self.topics[topic] = (msgtype, tuple(qos))
         self.counts[topic] = 0
         self._conns[topic] = self._writer.add_connection(topic, msgtype, typestore=self.store,
@@ -129,6 +135,7 @@ class BagWriter:
         return len(data)
 
     def write_raw(self, topic: str, timestamp_ns: int, data: bytes | memoryview) -> None:
+        self._ensure_open()
         if self._t0 is not None and (
                 (self.split_size is not None and self._bytes >= self.split_size)
                 or (self.split_ns is not None and timestamp_ns - self._t0 >= self.split_ns)):
@@ -141,6 +148,12 @@ class BagWriter:
         self.counts[topic] += 1
         if self.flush_interval is not None and time.monotonic() - self._last_flush >= self.flush_interval:
             self.flush()
+
+    def split_now(self) -> None:
+        """Close the current file; the next message starts a new one."""
+        if self._writer is not None and self._t0 is not None:
+            self._close_current()
+            self._open_next()
 
     def flush(self) -> None:
         """Write what is pending to the file: a killed writer loses nothing older than this."""
@@ -167,6 +180,7 @@ class BagWriter:
         """
         if self.closed:
             return yaml.safe_load((self.path / "metadata.yaml").read_text())
+        self._ensure_open()
         self._close_current()
         self.closed = True
         return write_metadata(self.path, self._files, custom_data)

@@ -109,6 +109,7 @@ class RecorderNode(Node):
         self.written: dict[str, int] = {}
         self.high_water = 0
         self.write_error: str | None = None
+        self.metadata: dict[str, Any] | None = None
         self._types: dict[str, str] = {}
         self._subs: dict[str, Any] = {}
         self._accepting = True
@@ -173,20 +174,24 @@ class RecorderNode(Node):
 
     # ----------------------------------------------------------------- writer thread
     def _writer_loop(self) -> None:
+        """Convert, serialise and write; on the stop marker close the bag (this thread owns it)."""
         added: set[str] = set()
         while True:
             try:
                 item = self.queue.get(timeout=self.opts.flush_interval)
             except queue.Empty:
-                if self.write_error is None:
-                    self.bag.flush()
-                continue
-            if item is _STOP:
-                return
-            if self.write_error is not None:
-                continue
-            topic, stamp, msg = item
+                item = None
             try:
+                if item is None:
+                    if self.write_error is None:
+                        self.bag.flush()
+                    continue
+                if item is _STOP:
+                    self._close_bag()
+                    return
+                if self.write_error is not None:
+                    continue
+                topic, stamp, msg = item
                 msgtype = self._types[topic]
                 if topic not in added:
                     self.bag.add_topic(topic, msgtype)
@@ -194,9 +199,18 @@ class RecorderNode(Node):
                 self.bag.write(topic, stamp, self.convert(msgtype, msg))
                 self.written[topic] += 1
             except Exception as exc:  # a full disk, an unconvertible message: stop writing, say so
-                self.write_error = f"{type(exc).__name__}: {exc}"
-                print(f"recorder: error: writing {topic} failed: {self.write_error}; recording stopped",
-                      file=sys.stderr, flush=True)
+                if self.write_error is None:
+                    self.write_error = f"{type(exc).__name__}: {exc}"
+                    print(f"recorder: error: writing failed: {self.write_error}; recording stopped",
+                          file=sys.stderr, flush=True)
+                if item is _STOP:
+                    return
+
+    def _close_bag(self) -> None:
+        drops = {t: n for t, n in self.drops.items() if n}
+        self.metadata = self.bag.close(custom_data={
+            "recorder_drops": str(sum(drops.values())),
+            **{f"recorder_drops{t.replace('/', '.')}": str(n) for t, n in drops.items()}})
 
     # ----------------------------------------------------------------- shutdown
     def stop(self) -> None:
@@ -209,11 +223,11 @@ class RecorderNode(Node):
         self._accepting = False
         self.queue.put(_STOP)
         self._thread.join()
+        if self.metadata is None:
+            print(f"recorder: error: {self.bag.path} was not closed: {self.write_error}", file=sys.stderr, flush=True)
+            return
         drops = {t: n for t, n in self.drops.items() if n}
-        meta = self.bag.close(custom_data={"recorder_drops": str(sum(drops.values())),
-                                           **{f"recorder_drops{t.replace('/', '.')}": str(n)
-                                              for t, n in drops.items()}})
-        info = meta["rosbag2_bagfile_information"]
+        info = self.metadata["rosbag2_bagfile_information"]
         total = sum(self.written.values())
         print(f"recorder: closed {self.bag.path}: {total} messages on "
               f"{sum(1 for n in self.written.values() if n)} topics in {len(info['relative_file_paths'])} file(s); "
