@@ -71,6 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_sim import add_commands
 
     add_commands(sub, _finite)
+    from .cli_bag import add_commands as add_bag_commands
+
+    add_bag_commands(sub)
     return parser
 
 

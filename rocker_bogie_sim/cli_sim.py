@@ -36,6 +36,9 @@ def add_commands(sub: Any, finite: Any) -> None:
     sim.add_argument("--config", metavar="FILE", help="rover YAML (default: the packaged config/rover.yaml)")
     sim.add_argument("--out", metavar="DIR", default="out", help="output folder (default: out)")
     sim.add_argument("--gif", action="store_true", help="also write animation.gif")
+    sim.add_argument("--bag", action="store_true",
+                     help="also write DIR/bag: the plant's topics from this run, as the recorder writes them")
+    sim.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="storage of --bag (mcap)")
     sim.set_defaults(func=cmd_simulate)
 
     gr = sub.add_parser("graph", help="draw the rover's bond graph (Graphviz DOT)",
@@ -132,6 +135,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "real_time_factor": float(traj["t"][-1] / wall) if wall > 0 else None,
     }
     write_outputs(out, traj, summary)
+    if args.bag:
+        _write_bag(out / "bag", res, params, sc, summary, args.storage)
     from .analysis.sim_plots import save_all
 
     gif_bar = tqdm(total=1, desc="animation", unit="frame", file=sys.stderr, disable=None) if args.gif else None
@@ -153,11 +158,27 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     for ev in res.events[:20]:
         print(f"  {ev['time']:6.2f} s  {ev['wheel']:<6} {ev['what']}")
     print(f"wrote {out}/trajectory.csv, summary.json, trajectories.png, velocity.png, forces.png"
-          + (", animation.gif" if args.gif else ""))
+          + (", animation.gif" if args.gif else "") + (f", bag/ ({args.storage})" if args.bag else ""))
     if res.error:
         print(f"rocker-bogie simulate: error: {res.error} (results up to then are in {out})", file=sys.stderr)
         return 1
     return 0
+
+
+def _write_bag(path: Path, res: Any, params: RoverParams, sc: Scenario, summary: dict[str, Any],
+               storage: str) -> None:
+    from .bag.offline import write_offline_bag
+
+    if path.exists():
+        shutil.rmtree(path)
+    t = res.traj["t"]
+    volts = np.vstack([np.full(len(t), float(sc.voltage_v))] * 3)
+    info = {"source": "rocker-bogie simulate", "scenario": sc.name, "terrain": sc.terrain.spec,
+            "voltage_v": sc.voltage_v, "friction_coefficient": params.ground.friction_coefficient}
+    if res.error:
+        info["error"] = res.error
+    write_offline_bag(path, res.traj, res.extra, params, volts, {k: str(v) for k, v in info.items()}, storage,
+                      real_time_factor=summary.get("real_time_factor"))
 
 
 def graph_dot(params: RoverParams) -> str:

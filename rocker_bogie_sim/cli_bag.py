@@ -1,0 +1,102 @@
+"""``rocker-bogie analyze`` and ``reindex``: runs recorded in bags (or simulate folders), no rclpy."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from .errors import RockerBogieError
+
+
+def add_commands(sub: Any) -> None:
+    an = sub.add_parser("analyze", help="plots, CSVs and summary.json of a bag or a simulate folder",
+                        description="Read a rosbag2 bag (MCAP or sqlite3, a bag folder, a run folder holding one "
+                                    "bag, or a .mcap/.db3 file) or a `simulate` output folder and write: plots "
+                                    "(wheel and CoM paths, speed, contact forces, motor currents and voltages, "
+                                    "slip), a CSV per topic and summary.json. A truncated or corrupt bag is "
+                                    "analysed as far as it can be read (exit status 1).")
+    an.add_argument("run", metavar="BAG_OR_RUN_DIR")
+    an.add_argument("--out", metavar="DIR", help="output folder (default: RUN/analysis, or RUN-analysis for a file)")
+    an.add_argument("--compare", metavar="OTHER", help="another bag or simulate folder: overlaid plots")
+    an.add_argument("--terrain", metavar="SPEC", help="terrain to draw (default: the one the run names, else flat)")
+    an.add_argument("--config", metavar="FILE", help="rover YAML (default: the packaged config/rover.yaml)")
+    an.set_defaults(func=cmd_analyze)
+
+    ri = sub.add_parser("reindex", help="make a bag a killed recorder left readable by every tool",
+                        description="Rewrite every readable message of a bag whose writer was killed into "
+                                    "whole files and write its metadata.yaml (what was cut off stays lost).")
+    ri.add_argument("bag", metavar="BAG_DIR")
+    ri.set_defaults(func=cmd_reindex)
+
+
+def _load(path: str, params: Any, what: str) -> Any:
+    from tqdm import tqdm
+
+    from .analysis.run_data import load_run
+
+    bar = tqdm(total=0, desc=f"read {what}", unit="B", unit_scale=True, file=sys.stderr, disable=None,
+               leave=False)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.n = min(done, total)
+        bar.refresh()
+
+    try:
+        return load_run(path, params, progress)
+    finally:
+        bar.close()
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from .analysis.report import analyze
+    from .physics.params import load_params
+
+    params = load_params(args.config)
+    src = Path(args.run)
+    run = _load(args.run, params, src.name)
+    other = _load(args.compare, params, Path(args.compare).name) if args.compare else None
+    if other is not None and other.name == run.name:
+        run.name, other.name = f"{run.name} ({run.kind})", f"{other.name} ({other.kind})"
+        if run.name == other.name:
+            run.name, other.name = str(run.source), str(other.source)
+    out = Path(args.out) if args.out else (src / "analysis" if src.is_dir() else src.with_name(src.stem + "-analysis"))
+    paths, summ = analyze(run, params, out, other, args.terrain)
+    status = 0
+    for r in (run, other):
+        if r is None:
+            continue
+        rep = r.report
+        if rep is not None:
+            print(f"{r.source}: {rep.describe()}")
+            if not rep.complete:
+                status = 1
+                print(f"rocker-bogie analyze: error: {r.source} is incomplete or corrupt: {rep.describe()}; "
+                      f"what was read is analysed", file=sys.stderr)
+                for p in rep.problems:
+                    print(f"  {p}", file=sys.stderr)
+        for n in r.notes:
+            print(f"  note: {n}")
+    if summ["distance_m"] is not None:
+        print(f"{run.name}: {summ['duration_s']:.2f} s, distance {summ['distance_m']:.3f} m, mean speed "
+              f"{100 * summ['mean_speed_m_s']:.1f} cm/s" + (f", stalled at {summ['stall_time']:.2f} s"
+                                                             if summ["stalled"] else ""))
+    print(f"wrote {len(paths)} files to {out}: " + ", ".join(p.name for p in paths))
+    return status
+
+
+def cmd_reindex(args: argparse.Namespace) -> int:
+    from .bag.reader import BagReadError, BagSource, reindex
+
+    try:
+        before = BagSource(args.bag)
+        meta = reindex(args.bag)
+    except BagReadError as exc:
+        raise RockerBogieError(str(exc)) from exc
+    info = meta["rosbag2_bagfile_information"]
+    print(f"{args.bag}: {info['message_count']} messages in {len(info['relative_file_paths'])} file(s); "
+          f"metadata.yaml written" + (f" (was: {'; '.join(before.report.problems)})" if before.report.problems
+                                     else ""))
+    return 0
