@@ -189,6 +189,8 @@ class _McapScan:
             (length,) = _U64.unpack_from(buf, pos + 1)
             body = pos + 9
             if body + length > end:
+                if top and op == 0x06:
+                    yield from self._partial_chunk(buf, body, end, base + pos)
                 raise _Truncated(base + pos, f"the record at byte {base + pos} (opcode 0x{op:02x}) claims "
                                              f"{length} bytes but only {end - body} follow")
             if op == 0x03:  # schema
@@ -227,6 +229,20 @@ class _McapScan:
                 self.pos = pos
         if top and pos >= end:
             raise _Truncated(base + pos, "the file ends without its data-end record (the writer did not close it)")
+
+    def _partial_chunk(self, buf: Any, body: int, end: int, at: int) -> Iterator[RawMessage]:
+        """The whole records of a cut-off uncompressed chunk (a compressed one cannot be read in part)."""
+        try:
+            comp, q = _string(buf, body + 28)
+        except (struct.error, UnicodeDecodeError):
+            return
+        if comp != "":
+            return
+        data = bytes(buf[q + 8:end])
+        try:
+            yield from self._records(data, 0, len(data), False, at)
+        except _Truncated:
+            return
 
     def messages(self) -> Iterator[RawMessage]:
         size = self.path.stat().st_size
