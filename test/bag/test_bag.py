@@ -137,7 +137,7 @@ def test_a_truncated_bag_reads_to_its_last_whole_record_and_says_how_much(tmp_pa
     assert "stopped at byte" in report.problems[0] and f"of {int(len(data) * 0.6)}" in report.problems[0]
     assert report.describe().startswith(f"read {n} messages")
     other, clean = read_mcap(f)
-    assert not clean and len(other["/joint_states"]) == n
+    assert not clean and n - 100 < len(other["/joint_states"]) <= n  # whole chunks only
     reindex(tmp_path / "cut")
     again, _, report = read_bag(tmp_path / "cut")
     assert report.complete and len(again["/joint_states"]) == n
