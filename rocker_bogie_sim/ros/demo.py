@@ -89,6 +89,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--speed", type=float, default=0.16, help="commanded speed (m/s)")
     ap.add_argument("--terrain", default=None, help="terrain spec (default: config/terrains/demo.csv)")
     ap.add_argument("--out", default="out/demo", help="folder for the plots")
+    ap.add_argument("--record", metavar="DIR", default=None,
+                    help="record the run with the recorder to DIR/bag and analyse it into DIR/analysis "
+                         "(default: runs/<date-time>)")
+    ap.add_argument("--no-record", action="store_true", help="do not record the run")
     args = ap.parse_args(argv)
     if not (math.isfinite(args.duration) and 1.0 <= args.duration <= 3600.0):
         print(f"demo: error: --duration {args.duration} is out of range: use 1 ... 3600 s", file=sys.stderr)
@@ -100,6 +104,8 @@ def main(argv: list[str] | None = None) -> int:
     except RockerBogieError as exc:
         print(f"demo: error: {exc}", file=sys.stderr)
         return 2
+    record = None if args.no_record else Path(args.record or f"runs/{time.strftime('%Y%m%d-%H%M%S')}")
+    recorder = start_recorder(record / "bag", spec) if record is not None else None
     procs = [subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.ros.plant_node", "--ros-args", "-p",
                                f"terrain:={spec}", "--log-level", "warn"]),
              subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.ros.controller_node", "--ros-args",
@@ -149,6 +155,8 @@ def main(argv: list[str] | None = None) -> int:
                 p.wait(timeout=15)
             except subprocess.TimeoutExpired:
                 p.kill()
+        if recorder is not None:
+            stop_recorder(recorder)
         node.destroy_node()
         rclpy.try_shutdown()
     traj = to_trajectory(rec.rows, params.geometry)
@@ -159,7 +167,47 @@ def main(argv: list[str] | None = None) -> int:
     paths = save_all(traj, params, terrain, out)
     print(f"demo: {traj['t'][-1]:.1f} s recorded, x_G {traj['x_G'][0]:.2f} -> {traj['x_G'][-1]:.2f} m; wrote "
           + ", ".join(str(p) for p in paths))
+    if record is not None:
+        return analyse_recording(record, params)
     return 0
+
+
+def start_recorder(bag: Path, terrain_spec: str) -> subprocess.Popen[str]:
+    """The recorder as its own process; returns once it has subscribed (it prints a line then)."""
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    proc = subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.ros.recorder_node", "-o", str(bag), "--meta",
+                             "scenario=demo", f"terrain={terrain_spec}", "--ros-args", "--log-level", "warn"],
+                            stdout=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    line = proc.stdout.readline()
+    print(line.rstrip())
+    return proc
+
+
+def stop_recorder(proc: subprocess.Popen[str]) -> None:
+    proc.send_signal(signal.SIGINT)
+    try:
+        out, _ = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    if out.strip():
+        print(out.rstrip())
+
+
+def analyse_recording(record: Path, params: Any) -> int:
+    from ..analysis.report import analyze
+    from ..analysis.run_data import RunLoadError, load_run
+
+    try:
+        run = load_run(record / "bag", params)
+    except RunLoadError as exc:
+        print(f"demo: error: the recording cannot be read: {exc}", file=sys.stderr)
+        return 1
+    paths, summ = analyze(run, params, record / "analysis")
+    print(f"demo: recorded to {record / 'bag'} ({run.report.describe() if run.report else ''}); analysis: "
+          f"{len(paths)} files in {record / 'analysis'} (rocker-bogie analyze {record})")
+    return 0 if run.report is None or run.report.complete else 1
 
 
 if __name__ == "__main__":

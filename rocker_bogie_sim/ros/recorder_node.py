@@ -77,8 +77,13 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                     help="messages the writer queue holds before it drops (default 10000)")
     ap.add_argument("--flush-interval", type=float, default=1.0, metavar="S",
                     help="write pending data to the file every S seconds (default 1)")
+    ap.add_argument("--meta", nargs="+", default=[], metavar="KEY=VALUE",
+                    help="custom_data for metadata.yaml (e.g. terrain=SPEC, which analyze draws)")
     ap.add_argument("--depth", type=int, default=1000, metavar="N", help="subscription depth (default 1000)")
     args = ap.parse_args(argv)
+    for item in args.meta:
+        if "=" not in item or not item.split("=", 1)[0]:
+            ap.error(f"--meta {item!r}: use KEY=VALUE")
     if args.queue_size < 1:
         ap.error("--queue-size must be at least 1")
     if not 0.01 <= args.flush_interval <= 3600:
@@ -100,7 +105,8 @@ class RecorderNode(Node):
         try:
             self.bag = BagWriter(out, storage=opts.storage, store=self.store,
                                  split_size_bytes=None if opts.split_size is None else int(opts.split_size * 1e6),
-                                 split_duration_s=opts.split_duration, flush_interval_s=opts.flush_interval)
+                                 split_duration_s=opts.split_duration, flush_interval_s=opts.flush_interval,
+                                 custom_data=dict(item.split("=", 1) for item in opts.meta))
         except BagWriteError as exc:
             raise RecorderConfigError(str(exc)) from exc
         self.queue: queue.Queue[Any] = queue.Queue(maxsize=opts.queue_size)
