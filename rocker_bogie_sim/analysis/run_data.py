@@ -94,9 +94,10 @@ def flatten(msg: Any, prefix: str = "", out: dict[str, Any] | None = None) -> di
                     flatten(item, f"{key}.{_label(item, k)}.", out)
             elif name not in ("name", "names") or labels is None:
                 out[key] = ";".join(str(x) for x in v)
-        elif dataclasses.is_dataclass(v):
+        elif dataclasses.is_dataclass(v) and not isinstance(v, type):
+            t: Any = v
             if name == "stamp" or getattr(v, "__msgtype__", "") == "builtin_interfaces/msg/Time":
-                out[key] = v.sec + v.nanosec * 1e-9
+                out[key] = t.sec + t.nanosec * 1e-9
             else:
                 flatten(v, f"{key}.", out)
         else:
@@ -112,13 +113,16 @@ def trajectory_from_messages(odom: list[Any], joints: list[Any], contacts: list[
     geom = params.geometry
     cols: dict[str, list[float]] = {c: [] for c in COLUMNS}
     ext: dict[str, list[float]] = {f"{k}_{w}": [] for k in ("slip", "alpha", "volt", "torque") for w in WHEELS}
-    t0 = None
+    t0: float | None = None
     for od in odom:
         st = _stamp(od)
+        if st is None:
+            continue
         joint, contact, motor = (d.get(st) for d in by_stamp)
         if joint is None or contact is None or motor is None:
             continue
-        t0 = st if t0 is None else t0
+        if t0 is None:
+            t0 = st
         rho, beta = float(joint.position[0]), float(joint.position[1])
         x_g, y_g = od.pose.pose.position.x, od.pose.pose.position.z
         pts = points(geom, pose_from_body(geom, x_g, y_g, rho, beta))
@@ -223,8 +227,8 @@ def load_run(path: str | Path, params: RoverParams | None = None,
         run.notes.append(f"no {', '.join(missing)} in the bag: the trajectory, speed, force, motor and slip plots "
                          "are skipped")
     else:
-        run.traj, run.extra = trajectory_from_messages(*(([m for _, m in msgs[t]]) for t in NEEDED),
-                                                       params=params or load_params())
+        od, js, cf, ms = ([m for _, m in msgs[t]] for t in NEEDED)
+        run.traj, run.extra = trajectory_from_messages(od, js, cf, ms, params=params or load_params())
         if len(run.traj["t"]) == 0:
             run.notes.append("the plant's topics share no stamps: no trajectory")
             run.traj = None

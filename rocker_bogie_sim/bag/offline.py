@@ -89,7 +89,8 @@ def write_offline_bag(path: str | Path, traj: dict[str, np.ndarray], extra: dict
         wheels = []
         for w in WHEELS:
             normal = float(traj[f"N_{w}"][k])
-            wheels.append({"wheel": WHEEL_NAMES[w], "normal_force": normal, "tangential_force": float(traj[f"T_{w}"][k]),
+            wheels.append({"wheel": WHEEL_NAMES[w], "normal_force": normal,
+                           "tangential_force": float(traj[f"T_{w}"][k]),
                            "contact_angle": float(extra[f"alpha_{w}"][k]) if f"alpha_{w}" in extra else 0.0,
                            "slip": float(extra[f"slip_{w}"][k]) if f"slip_{w}" in extra else 0.0,
                            "in_contact": normal > 1e-3})

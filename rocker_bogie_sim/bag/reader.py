@@ -162,7 +162,7 @@ def _decompress(data: bytes, compression: str, size: int) -> bytes:
         try:
             from compression import zstd  # type: ignore[import-not-found]
         except ImportError:
-            from backports import zstd  # type: ignore[import-not-found,no-redef]
+            from backports import zstd
         return bytes(zstd.decompress(data))
     if compression == "lz4":
         from lz4.frame import decompress  # type: ignore[import-untyped]

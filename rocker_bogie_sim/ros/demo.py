@@ -204,7 +204,7 @@ def analyse_recording(record: Path, params: Any) -> int:
     except RunLoadError as exc:
         print(f"demo: error: the recording cannot be read: {exc}", file=sys.stderr)
         return 1
-    paths, summ = analyze(run, params, record / "analysis")
+    paths, _ = analyze(run, params, record / "analysis")
     print(f"demo: recorded to {record / 'bag'} ({run.report.describe() if run.report else ''}); analysis: "
           f"{len(paths)} files in {record / 'analysis'} (rocker-bogie analyze {record})")
     return 0 if run.report is None or run.report.complete else 1

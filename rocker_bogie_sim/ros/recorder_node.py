@@ -42,9 +42,8 @@ from rclpy.utilities import remove_ros_args  # noqa: E402
 
 from ..bag.convert import Converter  # noqa: E402
 from ..bag.types import PLANT_TOPICS, default_typestore, ensure_type  # noqa: E402
-from ..bag.writer import STORAGES, BagWriter, BagWriteError  # noqa: E402
+from ..bag.writer import STORAGES, BagWriteError, BagWriter  # noqa: E402
 from ..errors import RockerBogieError  # noqa: E402
-from .spin import run_node  # noqa: E402
 
 _STOP = object()
 DISCOVERY_PERIOD_S = 0.5
@@ -79,6 +78,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                     help="write pending data to the file every S seconds (default 1)")
     ap.add_argument("--meta", nargs="+", default=[], metavar="KEY=VALUE",
                     help="custom_data for metadata.yaml (e.g. terrain=SPEC, which analyze draws)")
+    ap.add_argument("--executor", choices=("events", "single"), default="events",
+                    help="rclpy executor: the C++ events executor (default) or the single-threaded one")
     ap.add_argument("--depth", type=int, default=1000, metavar="N", help="subscription depth (default 1000)")
     args = ap.parse_args(argv)
     for item in args.meta:
@@ -144,7 +145,10 @@ class RecorderNode(Node):
         self.received[topic] = self.drops[topic] = self.written[topic] = 0
         qos = QoSProfile(depth=self.opts.depth, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
                          else ReliabilityPolicy.RELIABLE)
-        self._subs[topic] = self.create_subscription(cls, topic, lambda m, t=topic: self._on_message(t, m), qos)
+        def callback(m: Any, t: str = topic) -> None:
+            self._on_message(t, m)
+
+        self._subs[topic] = self.create_subscription(cls, topic, callback, qos)
 
     def _discover(self) -> None:
         known = dict(self.get_topic_names_and_types())
@@ -244,10 +248,51 @@ class RecorderNode(Node):
             print(f"recorder: error: {self.write_error}", file=sys.stderr, flush=True)
 
 
+def make_executor(kind: str) -> Any:
+    """rclpy's C++ events executor (a fraction of the CPU per message), else the single-threaded one."""
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:  # pragma: no cover - an rclpy without it
+            pass
+        else:
+            return EventsExecutor()
+    from rclpy.executors import SingleThreadedExecutor
+
+    return SingleThreadedExecutor()
+
+
 def main(args: list[str] | None = None) -> int:
+    """Spin until SIGINT or SIGTERM, then drain and close the bag (the recorder's own loop: the
+    events executor blocks in C++, so the signals set a flag that the loop checks every 0.1 s)."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
     argv = list(sys.argv if args is None else args)
     opts = parse_args(remove_ros_args(argv)[1:])
-    return run_node(lambda: RecorderNode(opts), "recorder", argv)
+    stop = threading.Event()
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        node = RecorderNode(opts)
+    except (RockerBogieError, ValueError) as exc:
+        print(f"recorder: error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = make_executor(opts.executor)
+    executor.add_node(node)
+    try:
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        node.stop()
+        executor.remove_node(node)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 1 if node.write_error else 0
 
 
 if __name__ == "__main__":
