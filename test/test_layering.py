@@ -49,7 +49,8 @@ def test_rclpy_only_in_the_ros_layer():
 ROS_ONLY = ("rclpy", "rocker_bogie_msgs", "std_msgs", "sensor_msgs", "nav_msgs", "geometry_msgs", "diagnostic_msgs")
 
 
-@pytest.mark.parametrize("path", sorted((PACKAGE / "hal").rglob("*.py")) + sorted((PACKAGE / "analysis").rglob("*.py")),
+@pytest.mark.parametrize("path", sorted((PACKAGE / "hal").rglob("*.py")) + sorted((PACKAGE / "analysis").rglob("*.py"))
+                         + sorted((PACKAGE / "bag").rglob("*.py")) + [PACKAGE / "cli_bag.py"],
                          ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_hal_and_analysis_import_no_ros(path: Path):
     for node in ast.walk(ast.parse(path.read_text())):
@@ -61,3 +62,13 @@ def test_hal_and_analysis_import_no_ros(path: Path):
             continue
         for name in names:
             assert name.split(".")[0] not in ROS_ONLY, f"{path.name} imports {name}"
+
+
+def test_analyze_and_simulate_bag_load_no_ros():
+    code = ("import sys, rocker_bogie_sim.cli_bag, rocker_bogie_sim.analysis.report, "
+            "rocker_bogie_sim.analysis.run_data, "
+            "rocker_bogie_sim.bag.offline, rocker_bogie_sim.bag.reader, rocker_bogie_sim.bag.writer; "
+            f"bad = [m for m in sys.modules if m.split('.')[0] in {ROS_ONLY!r}]; "
+            "print(bad); sys.exit(1 if bad else 0)")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert p.returncode == 0, p.stdout + p.stderr

@@ -15,7 +15,7 @@ import shutil
 import sqlite3
 import struct
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -179,6 +179,7 @@ class _McapScan:
         self.schemas: dict[int, tuple[str, str, str]] = {}
         self.channels: dict[int, tuple[str, str]] = {}
         self.pos = 0  # top-level read position; -1 once the data-end record was reached
+        self.inner_pos = 0  # read position inside the chunk being read
 
     def _records(self, buf: Any, start: int, end: int, top: bool, base: int) -> Iterator[RawMessage]:
         pos = start
@@ -189,10 +190,11 @@ class _McapScan:
             (length,) = _U64.unpack_from(buf, pos + 1)
             body = pos + 9
             if body + length > end:
+                whole = base + pos
                 if top and op == 0x06:
-                    yield from self._partial_chunk(buf, body, end, base + pos)
-                raise _Truncated(base + pos, f"the record at byte {base + pos} (opcode 0x{op:02x}) claims "
-                                             f"{length} bytes but only {end - body} follow")
+                    whole = yield from self._partial_chunk(buf, body, end)
+                raise _Truncated(whole, f"the record at byte {base + pos} (opcode 0x{op:02x}) claims "
+                                        f"{length} bytes but only {end - body} follow")
             if op == 0x03:  # schema
                 (sid,) = _U16.unpack_from(buf, body)
                 name, q = _string(buf, body + 2)
@@ -227,22 +229,28 @@ class _McapScan:
             pos = body + length
             if top:
                 self.pos = pos
+            else:
+                self.inner_pos = pos
         if top and pos >= end:
             raise _Truncated(base + pos, "the file ends without its data-end record (the writer did not close it)")
 
-    def _partial_chunk(self, buf: Any, body: int, end: int, at: int) -> Iterator[RawMessage]:
-        """The whole records of a cut-off uncompressed chunk (a compressed one cannot be read in part)."""
+    def _partial_chunk(self, buf: Any, body: int, end: int) -> Generator[RawMessage, None, int]:
+        """The whole records of a cut-off uncompressed chunk (a compressed one cannot be read in part);
+        returns the file offset up to which records were whole."""
+        start = body - 9
         try:
             comp, q = _string(buf, body + 28)
         except (struct.error, UnicodeDecodeError):
-            return
+            return start
         if comp != "":
-            return
+            return start
         data = bytes(buf[q + 8:end])
+        self.inner_pos = 0
         try:
-            yield from self._records(data, 0, len(data), False, at)
+            yield from self._records(data, 0, len(data), False, 0)
         except _Truncated:
-            return
+            pass
+        return q + 8 + self.inner_pos
 
     def messages(self) -> Iterator[RawMessage]:
         size = self.path.stat().st_size
@@ -257,6 +265,7 @@ class _McapScan:
             try:
                 yield from self._records(buf, 8, size, True, 0)
             except _Truncated as exc:
+                self.pos = max(self.pos, exc.offset)
                 self.report.problems.append(f"{self.path.name}: stopped at byte {exc.offset} of {size}: {exc.why}")
             except (struct.error, UnicodeDecodeError, IndexError) as exc:
                 self.report.problems.append(f"{self.path.name}: corrupt record after byte {self.pos} ({exc}); "
