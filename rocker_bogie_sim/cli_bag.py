@@ -18,7 +18,8 @@ def add_commands(sub: Any) -> None:
                                     "slip), a CSV per topic and summary.json. A truncated or corrupt bag is "
                                     "analysed as far as it can be read (exit status 1).")
     an.add_argument("run", metavar="BAG_OR_RUN_DIR")
-    an.add_argument("--out", metavar="DIR", help="output folder (default: RUN/analysis, or RUN-analysis for a file)")
+    an.add_argument("--out", metavar="DIR", help="output folder (default: RUN_DIR/analysis; for a bag folder or file: "
+                                                 "beside it, NAME-analysis, or analysis/ beside a folder named bag)")
     an.add_argument("--compare", metavar="OTHER", help="another bag or simulate folder: overlaid plots")
     an.add_argument("--terrain", metavar="SPEC", help="terrain to draw (default: the one the run names, else flat)")
     an.add_argument("--config", metavar="FILE", help="rover YAML (default: the packaged config/rover.yaml)")
@@ -50,6 +51,15 @@ def _load(path: str, params: Any, what: str) -> Any:
         bar.close()
 
 
+def default_out(src: Path, run: Any) -> Path:
+    """RUN/analysis for a run or simulate folder; beside a bag folder or file otherwise (never inside a bag)."""
+    if src.is_file():
+        return src.with_name(src.stem + "-analysis")
+    if run.kind == "simulate" or run.source != src:
+        return src / "analysis"
+    return src.parent / "analysis" if src.name == "bag" else src.with_name(src.name + "-analysis")
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     from .analysis.report import analyze
     from .physics.params import load_params
@@ -62,7 +72,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         run.name, other.name = f"{run.name} ({run.kind})", f"{other.name} ({other.kind})"
         if run.name == other.name:
             run.name, other.name = str(run.source), str(other.source)
-    out = Path(args.out) if args.out else (src / "analysis" if src.is_dir() else src.with_name(src.stem + "-analysis"))
+    out = Path(args.out) if args.out else default_out(src, run)
     paths, summ = analyze(run, params, out, other, args.terrain)
     status = 0
     for r in (run, other):

@@ -98,18 +98,18 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 class RecorderNode(Node):
     def __init__(self, opts: argparse.Namespace) -> None:
-        super().__init__("recorder")
         self.opts = opts
         out = Path(opts.output or f"rosbag2_{datetime.now().strftime('%Y_%m_%d-%H_%M_%S')}")
         self.store = default_typestore()
         self.convert = Converter(self.store)
-        try:
+        try:  # before the node exists: a bad output folder is refused without starting DDS
             self.bag = BagWriter(out, storage=opts.storage, store=self.store,
                                  split_size_bytes=None if opts.split_size is None else int(opts.split_size * 1e6),
                                  split_duration_s=opts.split_duration, flush_interval_s=opts.flush_interval,
                                  custom_data=dict(item.split("=", 1) for item in opts.meta))
         except BagWriteError as exc:
             raise RecorderConfigError(str(exc)) from exc
+        super().__init__("recorder")
         self.queue: queue.Queue[Any] = queue.Queue(maxsize=opts.queue_size)
         self.received: dict[str, int] = {}
         self.drops: dict[str, int] = {}

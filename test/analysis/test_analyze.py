@@ -124,3 +124,15 @@ def test_sqlite3_offline_bag(tmp_path):
     assert (out / "bag" / "bag_0.db3").is_file()
     assert main(["analyze", str(out / "bag"), "--out", str(tmp_path / "an")]) == 0
     assert read_bag_dir(out / "bag")["/joint_states"]
+
+
+def test_a_run_folder_holding_one_bag_is_analysed_into_run_analysis(sim_run, tmp_path):
+    import shutil
+
+    run = tmp_path / "runs" / "20260101-000000"
+    shutil.copytree(sim_run / "bag", run / "bag")
+    assert main(["analyze", str(run)]) == 0
+    assert (run / "analysis" / "summary.json").is_file()
+    assert not (run / "bag" / "analysis").exists()
+    assert main(["analyze", str(run / "bag"), "--compare", str(sim_run)]) == 0  # a bag folder named bag: beside it
+    assert (run / "analysis" / "compare_velocity.png").is_file()

@@ -169,7 +169,7 @@ def project_reader(path: Path) -> dict[str, list[Any]]:
 
 def test_round_trip_every_message_in_order_with_the_same_values(tmp_path, harness):
     bag = tmp_path / "bag"
-    rec = start_recorder(bag)
+    rec = start_recorder(bag, "--split-duration", "1")
     plant = start_plant()
     try:
         harness.drive(3.0)
@@ -179,6 +179,7 @@ def test_round_trip_every_message_in_order_with_the_same_values(tmp_path, harnes
     harness.spin_for(0.5)
     assert rec.stop() == 0, rec.output
     assert "dropped 0" in rec.output, rec.output
+    assert len(list(bag.glob("bag_*.mcap"))) >= 3  # split every second, one metadata.yaml for all
     ours = project_reader(bag)
     other = {t: [m for _, m in v] for t, v in read_bag_dir(bag).items()}
     for topic in STREAMS:
@@ -307,3 +308,21 @@ def test_benchmark_short_run_loses_nothing(tmp_path):
     assert p.returncode == 0, p.stdout + p.stderr
     assert "no drops, every message in the bag in order" in p.stdout, p.stdout
     assert "published    5000" in p.stdout or "published    4999" in p.stdout, p.stdout
+
+
+@pytest.mark.parametrize(("args", "match"), [
+    (["--queue-size", "0"], "--queue-size must be at least 1"),
+    (["--split-size", "-1"], "--split-size must be positive"),
+    (["--storage", "zip"], "invalid choice"),
+    (["--meta", "novalue"], "use KEY=VALUE"),
+])
+def test_bad_options_are_refused(tmp_path, args, match):
+    p = subprocess.run([str(RECORDER), "-o", str(tmp_path / "bag"), *args], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and match in p.stderr, p.stderr
+
+
+def test_a_non_empty_output_folder_is_refused(tmp_path):
+    (tmp_path / "bag").mkdir()
+    (tmp_path / "bag" / "x").write_text("")
+    p = subprocess.run([str(RECORDER), "-o", str(tmp_path / "bag")], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "not empty" in p.stderr and "Traceback" not in p.stderr, p.stderr
