@@ -96,13 +96,11 @@ def ensure_type(store: Any, msgtype: str) -> None:
     for d in msg_dirs(pkg):
         path = d / f"{name}.msg"
         if path.is_file():
-            types = get_types_from_msg(path.read_text(), msgtype)
-            store.register(types)
-            for _, (consts, fields) in [(msgtype, store.fielddefs[msgtype])]:
-                del consts
-                for _fname, desc in fields:
-                    for dep in _names_in(desc):
-                        ensure_type(store, dep)
+            store.register(get_types_from_msg(path.read_text(), msgtype))
+            _, fields = store.fielddefs[msgtype]
+            for _fname, desc in fields:
+                for dep in _names_in(desc):
+                    ensure_type(store, dep)
             return
     raise BagTypeError(f"unknown message type {msgtype}: not a ROS 2 Jazzy type and no {name}.msg in "
                        + ", ".join(str(d) for d in msg_dirs(pkg)))
