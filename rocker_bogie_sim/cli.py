@@ -74,6 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .hal.can_cli import add_command as add_can_emulator
 
     add_can_emulator(sub)
+    from .cli_bag import add_commands as add_bag_commands
+
+    add_bag_commands(sub)
     return parser
 
 
