@@ -61,19 +61,20 @@ def test_a_field_added_to_a_msg_file_is_in_the_bag(tmp_path, store):
     msgs = tmp_path / "msg"
     shutil.copytree(source_msg_dir(), msgs)
     cf = msgs / "ContactForces.msg"
-    cf.write_text(cf.read_text() + "# True when the forces are estimated, not measured.\nbool estimated\n")
+    assert "calibrated" not in cf.read_text()
+    cf.write_text(cf.read_text() + "# True when the force sensors were calibrated.\nbool calibrated\n")
     changed = make_typestore(msgs)
     conv = Converter(changed)
     bag = BagWriter(tmp_path / "bag", store=changed)
     bag.add_topic("/contact_forces", CF)
     bag.write("/contact_forces", 1, conv(CF, {"wheels": []}))  # a source without the field: its zero value
-    bag.write("/contact_forces", 2, conv(CF, {"wheels": [], "estimated": True}))
+    bag.write("/contact_forces", 2, conv(CF, {"wheels": [], "calibrated": True}))
     bag.close()
     read, _, report = read_bag(tmp_path / "bag")  # the bag's own definitions, not the project's
     assert report.complete
-    assert [m.estimated for _, m in read["/contact_forces"]] == [False, True]
+    assert [m.calibrated for _, m in read["/contact_forces"]] == [False, True]
     other = read_bag_dir(tmp_path / "bag")
-    assert [m["estimated"] for _, m in other["/contact_forces"]] == [False, True]
+    assert [m["calibrated"] for _, m in other["/contact_forces"]] == [False, True]
 
 
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
