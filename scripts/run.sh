@@ -3,7 +3,8 @@
 # slope and a step, DURATION seconds, default 30), recorded by the recorder to runs/<date-time>/bag
 # and analysed into runs/<date-time>/analysis (RECORD=0: no recording), then the statics report on
 # flat ground and the thesis' four runs with the bond-graph plant (results and plots in out/; the
-# offline runs also as bags in out/<scenario>/bag, analysed like the live one).
+# offline runs also as bags in out/<scenario>/bag, analysed like the live one). BACKEND=vesc or
+# BACKEND=odrive runs the live demo over CAN: the plant node drives the CAN emulator's controllers.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cli=.venv/bin/rocker-bogie
@@ -11,7 +12,7 @@ DURATION=${DURATION:-30}
 echo "== live demo: plant + controller, ${DURATION} s (plots in out/demo; bag and its analysis in runs/<date-time>/) =="
 if [ "$(id -u)" = 0 ] && unshare --net true 2>/dev/null; then
   unshare --net -- sh -c 'ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec "$@"' \
-    sh .venv/bin/python -m rocker_bogie_sim.ros.demo --duration "$DURATION" --out out/demo \
+    sh .venv/bin/python -m rocker_bogie_sim.ros.demo --duration "$DURATION" --out out/demo --backend "${BACKEND:-sim}" \
     $([ "${RECORD:-1}" = 0 ] && echo --no-record || echo --record "runs/$(date +%Y%m%d-%H%M%S)")
 else
   echo "(skipped: DDS must run in a loopback-only network namespace, which needs root and unshare --net)"

@@ -31,6 +31,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from ..errors import RockerBogieError  # noqa: E402
 from ..physics.kinematics import points, pose_from_body  # noqa: E402
 from ..physics.params import default_config_path, load_params  # noqa: E402
+from ..physics.settle import settle  # noqa: E402
 from ..physics.simulate import COLUMNS  # noqa: E402
 from ..physics.terrain import parse_terrain  # noqa: E402
 
@@ -58,14 +59,18 @@ class Recorder:
         self.rows.append((m, self.joint, self.contact, self.motor))
 
 
-def to_trajectory(rows: list[tuple[Any, ...]], geom: Any) -> dict[str, np.ndarray]:
-    """The recorded messages as the trajectory columns of ``rocker-bogie simulate``."""
+def to_trajectory(rows: list[tuple[Any, ...]], geom: Any,
+                  origin_m: tuple[float, float] = (0.0, 0.0)) -> dict[str, np.ndarray]:
+    """The recorded messages as the trajectory columns of ``rocker-bogie simulate``.
+
+    ``origin_m``: where the odometry's origin lies on the terrain (a hardware backend's odometry
+    starts at 0 at the start pose; the sim backend's is in terrain coordinates already)."""
     cols: dict[str, list[float]] = {c: [] for c in COLUMNS}
     t0 = rows[0][0].header.stamp.sec + rows[0][0].header.stamp.nanosec * 1e-9
     for odom, joint, contact, motor in rows:
         t = odom.header.stamp.sec + odom.header.stamp.nanosec * 1e-9 - t0
         rho, beta = float(joint.position[0]), float(joint.position[1])
-        x_g, y_g = odom.pose.pose.position.x, odom.pose.pose.position.z
+        x_g, y_g = origin_m[0] + odom.pose.pose.position.x, origin_m[1] + odom.pose.pose.position.z
         pts = points(geom, pose_from_body(geom, x_g, y_g, rho, beta))
         c, s = math.cos(rho), math.sin(rho)
         vx, vz = odom.twist.twist.linear.x, odom.twist.twist.linear.z
@@ -93,6 +98,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="record the run with the recorder to DIR/bag and analyse it into DIR/analysis "
                          "(default: runs/<date-time>)")
     ap.add_argument("--no-record", action="store_true", help="do not record the run")
+    ap.add_argument("--backend", choices=("sim", "vesc", "odrive"), default="sim",
+                    help="sim: the bond-graph plant in the node; vesc/odrive: the plant node drives the CAN "
+                         "emulator's controllers over udp_multicast (hardware in the loop without hardware)")
     args = ap.parse_args(argv)
     if not (math.isfinite(args.duration) and 1.0 <= args.duration <= 3600.0):
         print(f"demo: error: --duration {args.duration} is out of range: use 1 ... 3600 s", file=sys.stderr)
@@ -106,10 +114,20 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     record = None if args.no_record else Path(args.record or f"runs/{time.strftime('%Y%m%d-%H%M%S')}")
     recorder = start_recorder(record / "bag", spec) if record is not None else None
-    procs = [subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.ros.plant_node", "--ros-args", "-p",
-                               f"terrain:={spec}", "--log-level", "warn"]),
-             subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.ros.controller_node", "--ros-args",
-                               "--log-level", "warn"])]
+    procs: list[subprocess.Popen[str]] = []
+    plant_args = ["-p", f"terrain:={spec}"]
+    if args.backend != "sim":
+        emulator = start_emulator(args.backend, spec)
+        if emulator is None:
+            return 1
+        procs.append(emulator)
+        plant_args = ["-p", f"backend:={args.backend}", "-p", "can.interface:=udp_multicast", "-p",
+                      f"can.channel:={CAN_CHANNEL}", "-p", "can.ids:=[1,2,3]", "-p",
+                      f"can.angle_sensor_id:={ANGLE_SENSOR_ID}", "-p", "can.feedback_timeout_s:=0.5"]
+    procs += [subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.ros.plant_node", "--ros-args", *plant_args,
+                                "--log-level", "warn"], text=True),
+              subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.ros.controller_node", "--ros-args",
+                                "--log-level", "warn"], text=True)]
     rclpy.init()
     node = rclpy.create_node("demo_driver")
     rec = Recorder(node)
@@ -117,7 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     drive = Twist()
     drive.linear.x = args.speed
     tty = sys.stdout.isatty()
-    print(f"demo: plant + controller on {terrain.spec}, driving at {args.speed:g} m/s for {args.duration:g} s")
+    via = "" if args.backend == "sim" else f" over CAN ({args.backend} emulator, udp_multicast)"
+    print(f"demo: plant + controller{via} on {terrain.spec}, driving at {args.speed:g} m/s for {args.duration:g} s")
     try:
         start = time.monotonic()
         while not rec.rows and time.monotonic() - start < 60.0:
@@ -159,7 +178,11 @@ def main(argv: list[str] | None = None) -> int:
             stop_recorder(recorder)
         node.destroy_node()
         rclpy.try_shutdown()
-    traj = to_trajectory(rec.rows, params.geometry)
+    origin = (0.0, 0.0)
+    if args.backend != "sim":  # wheel odometry starts at 0: put it at the emulated rover's start pose
+        g = settle(params, terrain, 0.0).points["G"]
+        origin = (float(g[0]), float(g[1]))
+    traj = to_trajectory(rec.rows, params.geometry, origin)
     from ..analysis.sim_plots import save_all
 
     out = Path(args.out)
@@ -170,6 +193,26 @@ def main(argv: list[str] | None = None) -> int:
     if record is not None:
         return analyse_recording(record, params)
     return 0
+
+
+CAN_CHANNEL = "239.74.163.2"
+ANGLE_SENSOR_ID = 0x7F0
+
+
+def start_emulator(protocol: str, terrain_spec: str) -> subprocess.Popen[str] | None:
+    """The CAN emulator of the rover's controllers (the bond-graph plant behind them), once it is ready."""
+    proc = subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.hal.emulator", "--protocol", protocol,
+                             "--interface", "udp_multicast", "--channel", CAN_CHANNEL, "--ids", "1,2,3",
+                             "--angle-sensor-id", hex(ANGLE_SENSOR_ID), "--terrain", terrain_spec],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    ready = proc.stdout.readline()
+    if not ready.startswith("ready"):
+        print(f"demo: error: the CAN emulator did not start: {ready.strip() or 'no output'}", file=sys.stderr)
+        proc.kill()
+        return None
+    print(f"demo: {ready.strip()}")
+    return proc
 
 
 def start_recorder(bag: Path, terrain_spec: str) -> subprocess.Popen[str]:
