@@ -24,18 +24,21 @@ def test_importing_physics_and_cli_loads_no_ros_or_can():
     assert p.returncode == 0, p.stdout + p.stderr
 
 
+def absolute_imports(path: Path) -> list[str]:
+    """The top-level package of every absolute import in a source file."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out += [a.name.split(".")[0] for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            out.append(node.module.split(".")[0])
+    return out
+
+
 @pytest.mark.parametrize("path", sorted((PACKAGE / "physics").glob("*.py")), ids=lambda p: p.name)
 def test_physics_sources_import_only_numpy_scipy_yaml(path: Path):
-    tree = ast.parse(path.read_text())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names = [node.module]
-        else:
-            continue
-        for name in names:
-            assert name.split(".")[0] not in FORBIDDEN, f"{path.name} imports {name}"
+    bad = [name for name in absolute_imports(path) if name in FORBIDDEN]
+    assert not bad, f"{path.name} imports {bad}"
 
 
 def test_rclpy_only_in_the_ros_layer():
@@ -53,15 +56,8 @@ ROS_ONLY = ("rclpy", "rocker_bogie_msgs", "std_msgs", "sensor_msgs", "nav_msgs",
                          + sorted((PACKAGE / "bag").rglob("*.py")) + [PACKAGE / "cli_bag.py"],
                          ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_hal_and_analysis_import_no_ros(path: Path):
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names = [node.module]
-        else:
-            continue
-        for name in names:
-            assert name.split(".")[0] not in ROS_ONLY, f"{path.name} imports {name}"
+    bad = [name for name in absolute_imports(path) if name in ROS_ONLY]
+    assert not bad, f"{path.name} imports {bad}"
 
 
 def test_analyze_and_simulate_bag_load_no_ros():

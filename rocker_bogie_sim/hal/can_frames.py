@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Any
+
+from ..physics.params import config_file
 
 PROTOCOLS = ("vesc", "odrive", "angle_sensor")
 
@@ -22,17 +23,7 @@ def dbc_path(protocol: str) -> Path:
     """``config/can/<protocol>.dbc`` of the source tree, else the one installed in share/rocker_bogie_sim."""
     if protocol not in PROTOCOLS:
         raise ValueError(f"no DBC file for protocol '{protocol}'; known: {', '.join(PROTOCOLS)}")
-    here = Path(__file__).resolve()
-    rel = Path("config") / "can" / f"{protocol}.dbc"
-    share = Path("share") / "rocker_bogie_sim" / rel
-    candidates = [here.parents[2] / rel]
-    if len(here.parents) > 5:
-        candidates.append(here.parents[5] / share)
-    candidates.append(Path(sys.prefix) / share)
-    for candidate in candidates:
-        if candidate.is_file():
-            return candidate
-    return candidates[-1]
+    return config_file(Path("can") / f"{protocol}.dbc")
 
 
 def load_dbc(protocol: str) -> Any:

@@ -305,12 +305,12 @@ def load_params(path: str | Path | None = None) -> RoverParams:
     return params_from_dict(tree)
 
 
-def default_config_path() -> Path:
-    """The rover.yaml of the source tree, else the one installed in share/rocker_bogie_sim."""
+def config_file(rel: Path | str) -> Path:
+    """``config/<rel>`` of the source tree, else the one installed in share/rocker_bogie_sim/config."""
     here = Path(__file__).resolve()
     # <prefix>/lib/python3.X/site-packages/rocker_bogie_sim/physics/params.py
-    share = Path("share") / "rocker_bogie_sim" / "config" / "rover.yaml"
-    candidates = [DEFAULT_CONFIG]
+    share = Path("share") / "rocker_bogie_sim" / "config" / rel
+    candidates = [DEFAULT_CONFIG.parent / rel]
     if len(here.parents) > 5:
         candidates.append(here.parents[5] / share)
     candidates.append(Path(sys.prefix) / share)
@@ -318,3 +318,8 @@ def default_config_path() -> Path:
         if candidate.is_file():
             return candidate
     return candidates[-1]
+
+
+def default_config_path() -> Path:
+    """The rover.yaml of the source tree, else the one installed in share/rocker_bogie_sim."""
+    return config_file("rover.yaml")

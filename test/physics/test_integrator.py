@@ -10,7 +10,6 @@ import pytest
 from scipy.integrate import simpson
 from scipy.linalg import expm
 
-from rocker_bogie_sim.physics.bondgraph import BondGraph
 from rocker_bogie_sim.physics.bondgraph.codegen import ModelSpec, generate
 from rocker_bogie_sim.physics.bondgraph.native import (
     METHODS,
@@ -32,31 +31,18 @@ from rocker_bogie_sim.physics.simulate import (
 )
 from rocker_bogie_sim.physics.terrain import flat, slope
 
+from .test_bondgraph import K_T, L_A, R_A, TAU, B, J, motor_graph
+
 pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler")
 PARAMS = load_params()
 V = PARAMS.motor.nominal_voltage_v
 
-# A DC motor driving an inertia against viscous friction and a load: linear, and stiff
-# (electrical time constant L/R = 0.5 ms, mechanical one J R / k^2 = 80 ms).
-R_A, L_A, K_T, J, B, TAU = 2.0, 1e-3, 0.05, 1e-4, 1e-4, 0.1
+# test_bondgraph's DC motor driving an inertia against viscous friction and a load: linear, and
+# stiff (electrical time constant L/R = 0.5 ms, mechanical one J R / k^2 = 80 ms).
 
 
 def _motor():
-    g = BondGraph()
-    g.add("u", "Se", law="V")
-    g.add("1i", "1")
-    g.add("L", "I", inertia=L_A)
-    g.add("Ra", "R", law=f"{R_A} * f")
-    g.add("gy", "GY", modulus=str(K_T))
-    g.add("1w", "1")
-    g.add("J", "I", inertia=J)
-    g.add("b", "R", law=f"{B} * f")
-    g.add("load", "Se", law=f"-{TAU}")
-    for a, b in (("u", "1i"), ("1i", "L"), ("1i", "Ra"), ("1i", "gy"), ("gy", "1w"), ("1w", "J"), ("1w", "b"),
-                 ("load", "1w")):
-        g.bond(a, b)
-    g.integrate("theta", "1w")
-    m = generate(g, ModelSpec(inputs=["V"]))
+    m = generate(motor_graph(), ModelSpec(inputs=["V"]))
     lib = build_native(c_source(m.equations, m.states, m.inputs, m.parameters, ""), np.zeros(7))
     assert lib is not None
     return m, lib
