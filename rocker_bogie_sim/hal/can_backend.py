@@ -250,8 +250,10 @@ class CanBackend(Backend):
 
     # ----------------------------------------------------------------- cycle hooks
     def _write(self, volts: tuple[float, float, float]) -> None:
+        now = self._clock()
+        self._poll(now)  # the newest feedback first: a command computed from it (ODrive torque) is no older
         self._pending = volts
-        self._flush(self._clock())
+        self._flush(now)
 
     def _update(self, t_s: float, max_steps: int) -> bool:
         now = self._clock()

@@ -8,13 +8,15 @@ w_wheel``). Two ways, chosen by ``can.odrive_control`` in the rover config:
 * ``velocity`` (default): that law is a proportional velocity loop,
   ``(k_t k_e / R) (V / k_e - w_motor)``, so the ODrive runs it itself at its 8 kHz loop rate:
   Set_Input_Vel(V / k_e, 0) with ``controller.config.vel_gain`` = 2 pi k_t k_e / R (N m per
-  turn/s) and ``vel_integrator_gain`` = 0. Exact, and immune to the host's timing.
+  turn/s) and ``vel_integrator_gain`` = 0. Exact, and independent of the host's timing.
 * ``torque``: the host evaluates the law at the measured speed each command tick and sends
-  Set_Input_Torque. The law's speed feedback then runs at the feedback rate with its delay. With
-  this motor (back-EMF damping n^2 k_t k_e / R = 14.3 N m s/rad at the wheel against 0.07-0.13 kg m^2,
-  rotor, wheel and a third of the body) the mechanical time constant is 5-9 ms, shorter than a
-  100 Hz loop's delay: the wheels oscillate (seen over udp_multicast with the node at 100 Hz).
-  Use it only with feedback and commands much faster than that time constant.
+  Set_Input_Torque (the ODrive as a current source). The back-EMF damping of the law then acts
+  through the host's loop: with this motor (n^2 k_t k_e / R = 14.3 N m s/rad at the wheel against
+  0.07-0.13 kg m^2: rotor, wheel and a third of the body) the mechanical time constant is 5-9 ms,
+  about one 100 Hz tick. Each command therefore uses the feedback received just before it (write
+  drains the bus first); computed from the previous tick's speed instead, the wheels oscillated
+  end to end over udp_multicast. A host loop that stalls for several ticks (a loaded machine)
+  holds a torque that no longer fits the speed: velocity mode does not have that weakness.
 
 Activate: Clear_Errors, Set_Controller_Mode(velocity or torque, passthrough), a zero input,
 Set_Axis_State(CLOSED_LOOP_CONTROL). Feedback: Heartbeat (axis error and

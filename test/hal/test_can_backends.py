@@ -7,6 +7,7 @@ import math
 from collections.abc import Iterator
 
 import can
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -105,6 +106,28 @@ def test_odrive_velocity_mode_fault_sends_zero_velocity_idle_estop(params):
     zero = can_odrive.encode_set_input_vel(0.0, 0.0)
     assert after[first_estop - 6:first_estop - 3] == [(n, can_odrive.SET_INPUT_VEL, zero) for n in (1, 2, 3)]
     assert all(not r.emu.controllers[k].vel_setpoint_rev_s for k in range(3))
+    r.close()
+
+
+def test_odrive_torque_mode_at_the_node_rate_reaches_the_motor_law_speed(params):
+    """Torque mode as the plant node drives it: write, then update, once per 10 ms tick; write
+    drains the bus first, so the torque comes from the newest speed, and the wheels settle at the
+    motor law's speed (from the previous tick's speed they oscillate)."""
+    r = Rig("odrive", torque_mode(params), timeout_s=0.5)
+    r.start()
+    m = params.motor
+    speeds = []
+    for i in range(3000):
+        r.t = round(r.t + 0.001, 9)
+        r.emu.step(r.t)
+        if i % 10 == 9:  # the node's order: write the command, then update (poll, check health)
+            r.backend.write([m.nominal_voltage_v] * 3)
+            r.backend.update(r.t, 1)
+        if i >= 2000:
+            speeds.append(r.emu.status()["wheel_rad_s"])
+    load_nm = params.ground.rolling_resistance * params.mass_kg * params.gravity_m_s2 / 3 * params.wheel_radius_m
+    omega = wheel_speed_closed_form(params, m.nominal_voltage_v, load_nm)
+    assert np.min(speeds) == pytest.approx(omega, rel=0.02) and np.max(speeds) == pytest.approx(omega, rel=0.02)
     r.close()
 
 
