@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from rocker_bogie_sim.hal.emulator import CanEmulator
-from rocker_bogie_sim.hal.registry import backend_class
+from rocker_bogie_sim.hal.vesc import VescBackend
 from rocker_bogie_sim.physics.params import load_params
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "img" / "can_fault.png"
@@ -36,7 +36,7 @@ def main() -> None:
     emu_bus = can.Bus(interface="virtual", channel=channel)
     emu = CanEmulator("vesc", emu_bus, params, [1, 2, 3])
     clock = [0.0]
-    backend = backend_class("vesc").from_options(params, {
+    backend = VescBackend.from_options(params, {
         "interface": "virtual", "channel": channel, "bitrate": 500000, "ids": [1, 2, 3], "feedback_timeout_s": 0.2,
         "angle_sensor_id": -1, "send_rate_hz": 100.0}, clock=lambda: clock[0])
     volts = [params.motor.nominal_voltage_v] * 3
