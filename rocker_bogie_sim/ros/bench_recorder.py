@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -36,6 +35,7 @@ from rocker_bogie_msgs.msg import ContactForces, MotorStates, PlantStatus, Wheel
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from ..bag.reader import read_bag  # noqa: E402
+from .spin import interrupt  # noqa: E402
 
 WHEELS = ["front", "middle", "rear"]
 JOINTS = ["rocker", "bogie", "wheel_front", "wheel_middle", "wheel_rear"]
@@ -156,12 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         while time.monotonic() < end:  # deliver what is in flight
             rclpy.spin_once(node, timeout_sec=0.01)
     finally:
-        rec.send_signal(signal.SIGINT)
-        try:
-            out, _ = rec.communicate(timeout=120)
-        except subprocess.TimeoutExpired:
-            rec.kill()
-            out, _ = rec.communicate()
+        out = interrupt(rec, 120.0)
         node.destroy_node()
         rclpy.try_shutdown()
     msgs, _, report = read_bag(bag)

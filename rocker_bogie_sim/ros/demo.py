@@ -34,6 +34,7 @@ from ..physics.params import default_config_path, load_params  # noqa: E402
 from ..physics.settle import settle  # noqa: E402
 from ..physics.simulate import COLUMNS  # noqa: E402
 from ..physics.terrain import parse_terrain  # noqa: E402
+from .spin import interrupt  # noqa: E402
 
 
 def default_terrain() -> str:
@@ -228,12 +229,7 @@ def start_recorder(bag: Path, terrain_spec: str) -> subprocess.Popen[str]:
 
 
 def stop_recorder(proc: subprocess.Popen[str]) -> None:
-    proc.send_signal(signal.SIGINT)
-    try:
-        out, _ = proc.communicate(timeout=60)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, _ = proc.communicate()
+    out = interrupt(proc, 60.0)
     if out.strip():
         print(out.rstrip())
 

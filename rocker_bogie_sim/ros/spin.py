@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+import subprocess
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -10,6 +12,17 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 
 from ..errors import RockerBogieError
+
+
+def interrupt(proc: subprocess.Popen[str], timeout_s: float) -> str:
+    """Ctrl-C a child process as a user would, wait up to ``timeout_s`` (then kill), return its stdout."""
+    proc.send_signal(signal.SIGINT)
+    try:
+        out, _ = proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    return out or ""
 
 
 def run_node(make: Callable[[], Any], prog: str, args: list[str] | None = None) -> int:
