@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -10,6 +14,8 @@ from rocker_bogie_sim.physics.params import load_params
 from rocker_bogie_sim.physics.rover_model import build_model
 from rocker_bogie_sim.physics.simulate import Stepper, start_state
 from rocker_bogie_sim.physics.terrain import ditch, flat, slope, step
+
+from ..conftest import REPO
 
 pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler")
 PARAMS = load_params()
@@ -60,3 +66,22 @@ def test_strided_arrays_are_read_and_written_correctly():
     model.native.rhs(0.0, cols[:, 1], u, outs[:, 0], None)  # type: ignore[union-attr]
     assert np.array_equal(outs[:, 0], ref)
     assert np.all(outs[:, 1] == 0.0)
+
+
+def test_generated_c_source_is_the_same_in_every_process():
+    """The compiled library is cached by a hash of its source: equations emitted in an order that
+    depends on Python's string hashing would compile anew in every process."""
+    code = ("import hashlib; from rocker_bogie_sim.physics.params import load_params; "
+            "from rocker_bogie_sim.physics.rover_model import build_model; "
+            "from rocker_bogie_sim.physics.terrain import parse_terrain; "
+            "from rocker_bogie_sim.physics.bondgraph.native import c_source; "
+            "c = build_model(load_params(), parse_terrain('step:height=0.1,start=1.0'), native=False).compiled; "
+            "print(hashlib.sha256(c_source(c.equations, c.states, c.inputs, c.parameters, '').encode()).hexdigest())")
+    digests = set()
+    for seed in ("1", "2", "3"):
+        env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(REPO)}
+        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, env=env,
+                           timeout=120)
+        assert p.returncode == 0, p.stderr
+        digests.add(p.stdout.strip())
+    assert len(digests) == 1, digests

@@ -38,9 +38,11 @@ class Assign:
     origin: str  # the element, junction or signal that defines it
     call: tuple[str, tuple[str, ...]] | None = None  # (function name, argument expressions)
 
-    def names_used(self) -> set[str]:
+    def names_used(self) -> list[str]:
+        """The names the expression reads, each once, in the order they appear (so that the
+        equations, and the C source built from them, come out the same in every process)."""
         text = self.expr if self.call is None else " ".join(self.call[1])
-        return {m for m in _NAME.findall(text) if m not in FUNCTIONS}
+        return list(dict.fromkeys(m for m in _NAME.findall(text) if m not in FUNCTIONS))
 
 
 @dataclass
