@@ -359,18 +359,30 @@ METHODS = {"rodas4": 0, "rodas3": 1}
 CFLAGS = ("-O3", "-fno-math-errno")
 
 
+def _c_locals(states: list[str], inputs: list[str], params: dict[str, float]) -> list[str]:
+    """The C locals every generated function opens with: states from x, inputs from u, parameters."""
+    return ([f"    const double {s} = x[{i}];" for i, s in enumerate(states)]
+            + [f"    const double {s} = u[{i}];" for i, s in enumerate(inputs)]
+            + [f"    const double {name} = {float(value)!r};" for name, value in params.items()])
+
+
+def _c_call(a: Assign, indent: str, declare: str, comment: str = "") -> list[str]:
+    """C lines of a multi-output terrain call: the output array, the call, then each target
+    (``declare`` is "const double " for a new local, "" to assign a declared one)."""
+    assert a.call is not None
+    fn, args = a.call
+    out = f"_o_{a.targets[0]}"
+    return ([f"{indent}double {out}[{len(a.targets)}];{comment}", f"{indent}{fn}(T, nT, {', '.join(args)}, {out});"]
+            + [f"{indent}{declare}{t_name} = {out}[{k}];" for k, t_name in enumerate(a.targets)])
+
+
 def c_source(ordered: list[Assign], states: list[str], inputs: list[str], params: dict[str, float],
              helpers: str) -> str:
     """C source of ``rbs_rhs`` (and the fixed-step loop) from the ordered assignments."""
     lines = ["#include <math.h>", helpers,
              "void rbs_rhs(double t, const double* x, const double* u, double* dx, double* probes, "
              "const double* T, int nT) {", "    (void)t; (void)T; (void)nT;"]
-    for i, s in enumerate(states):
-        lines.append(f"    const double {s} = x[{i}];")
-    for i, s in enumerate(inputs):
-        lines.append(f"    const double {s} = u[{i}];")
-    for name, value in params.items():
-        lines.append(f"    const double {name} = {float(value)!r};")
+    lines += _c_locals(states, inputs, params)
     probe_lines = []
     for a in ordered:
         target = a.targets[0]
@@ -379,11 +391,7 @@ def c_source(ordered: list[Assign], states: list[str], inputs: list[str], params
         elif target.startswith("__dx_"):
             lines.append(f"    dx[{target[5:]}] = {a.expr};  /* {a.origin} */")
         elif a.call is not None:
-            n = len(a.targets)
-            lines.append(f"    double _o_{target}[{n}];  /* {a.origin} */")
-            lines.append(f"    {a.call[0]}(T, nT, {', '.join(a.call[1])}, _o_{target});")
-            for k, t_name in enumerate(a.targets):
-                lines.append(f"    const double {t_name} = _o_{target}[{k}];")
+            lines += _c_call(a, "    ", "const double ", f"  /* {a.origin} */")
         else:
             lines.append(f"    const double {target} = {a.expr};  /* {a.origin} */")
     lines.append("    if (probes) {")
@@ -443,7 +451,7 @@ def geometry_assignments(ordered: list[Assign], states: list[str], inputs: list[
     for a in ordered:
         if a.targets[0].startswith(("__pr_", "__dx_")):
             continue
-        if a.names_used() <= ok:
+        if ok.issuperset(a.names_used()):
             geo.append(a)
             ok.update(a.targets)
     return geo
@@ -457,21 +465,13 @@ def _geometry_rhs(ordered: list[Assign], states: list[str], inputs: list[str],
     targets = [t for a in geo for t in a.targets]
     lines = ["void rbs_rhs_g(double t, const double* x, const double* u, double* dx, double* G, int reuse, "
              "const double* T, int nT) {", "    (void)t; (void)T; (void)nT;"]
-    for i, st in enumerate(states):
-        lines.append(f"    const double {st} = x[{i}];")
-    for i, st in enumerate(inputs):
-        lines.append(f"    const double {st} = u[{i}];")
-    for name, value in params.items():
-        lines.append(f"    const double {name} = {float(value)!r};")
+    lines += _c_locals(states, inputs, params)
     if targets:
         lines.append(f"    double {', '.join(targets)};")
     lines.append("    if (!reuse) {")
     for a in geo:
         if a.call is not None:
-            lines.append(f"        double _o_{a.targets[0]}[{len(a.targets)}];  /* {a.origin} */")
-            lines.append(f"        {a.call[0]}(T, nT, {', '.join(a.call[1])}, _o_{a.targets[0]});")
-            for k, t_name in enumerate(a.targets):
-                lines.append(f"        {t_name} = _o_{a.targets[0]}[{k}];")
+            lines += _c_call(a, "        ", "", f"  /* {a.origin} */")
         else:
             lines.append(f"        {a.targets[0]} = {a.expr};  /* {a.origin} */")
     for k, t_name in enumerate(targets):
@@ -487,10 +487,7 @@ def _geometry_rhs(ordered: list[Assign], states: list[str], inputs: list[str],
         if target.startswith("__dx_"):
             lines.append(f"    dx[{target[5:]}] = {a.expr};")
         elif a.call is not None:
-            lines.append(f"    double _o_{target}[{len(a.targets)}];")
-            lines.append(f"    {a.call[0]}(T, nT, {', '.join(a.call[1])}, _o_{target});")
-            for k, t_name in enumerate(a.targets):
-                lines.append(f"    const double {t_name} = _o_{target}[{k}];")
+            lines += _c_call(a, "    ", "const double ")
         else:
             lines.append(f"    const double {target} = {a.expr};")
     lines.append("}")
@@ -502,7 +499,7 @@ def geometry_dependencies(ordered: list[Assign], states: list[str], inputs: list
     """int32 mask of the states the geometry depends on (a column of these cannot reuse it)."""
     used: set[str] = set()
     for a in geometry_assignments(ordered, states, inputs, params):
-        used |= a.names_used()
+        used.update(a.names_used())
     return np.array([1 if st in used or not st.startswith("p_") else 0 for st in states], dtype=np.int32)
 
 
