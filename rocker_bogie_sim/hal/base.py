@@ -175,6 +175,10 @@ class Backend(ABC):
         """False when a simulated state has gone non-finite (the node then resets); hardware: True."""
         return True
 
+    def diagnostics(self) -> dict[str, str]:
+        """Backend-specific key/value pairs for /diagnostics (counters, link state); none by default."""
+        return {}
+
     @property
     def time_s(self) -> float:
         """The backend's clock (simulated seconds for sim, monotonic seconds for hardware)."""

@@ -615,10 +615,8 @@ class PlantNode(Node):
                 values[f"{name}_bus_voltage_v"] = f"{w.bus_voltage_v:.2f}"
                 values[f"{name}_temperature_c"] = f"{w.temperature_c:.1f}"
                 values[f"{name}_fault_flags"] = ",".join(w.fault_flags)
-        backend_diagnostics = getattr(self.backend, "diagnostics", None)
-        if callable(backend_diagnostics):  # CAN backends: frame counters, interface, per-wheel ages
-            for key, value in backend_diagnostics().items():
-                values.setdefault(f"backend_{key}", str(value))
+        for key, value in self.backend.diagnostics().items():  # CAN: frame counters, interface, feedback ages
+            values.setdefault(f"backend_{key}", value)
         diag = DiagnosticArray()
         diag.header.stamp = stamp
         diag.status.append(DiagnosticStatus(level=level, name="plant", hardware_id=self._cfg["backend"],
