@@ -25,10 +25,13 @@ GROUPS = {"vesc": "239.74.163.11", "odrive": "239.74.163.12"}
 
 
 class Emulator:
-    def __init__(self, protocol: str) -> None:
+    """``rocker-bogie can-emulator`` as a subprocess on udp_multicast, driven through its stdin."""
+
+    def __init__(self, protocol: str, channel: str | None = None, heartbeat_rate_hz: float = 100.0) -> None:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "rocker_bogie_sim.hal.emulator", "--protocol", protocol, "--interface",
-             "udp_multicast", "--channel", GROUPS[protocol], "--ids", "1,2,3", "--heartbeat-rate-hz", "100"],
+             "udp_multicast", "--channel", channel or GROUPS[protocol], "--ids", "1,2,3", "--heartbeat-rate-hz",
+             str(heartbeat_rate_hz)],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=REPO)
         assert self.proc.stdout is not None and self.proc.stdin is not None
         self.ready = self.proc.stdout.readline()

@@ -5,8 +5,6 @@ processes on real DDS, and moves it as backend:=sim does."""
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from typing import Any
@@ -16,7 +14,8 @@ import pytest
 from rocker_bogie_sim.physics.params import load_params
 from rocker_bogie_sim.physics.rover_model import wheel_speed_closed_form
 
-from ..conftest import REPO, only_loopback
+from ..conftest import only_loopback
+from ..hal.test_can_udp import Emulator
 from .test_plant_backends import HardwareHarness, start
 from .test_plant_node import PLANT
 
@@ -26,30 +25,11 @@ PARAMS = load_params()
 CHANNEL = "239.74.163.2"
 
 
-class Emulator:
-    def __init__(self, protocol: str) -> None:
-        self.proc = subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.hal.emulator", "--protocol", protocol,
-                                      "--interface", "udp_multicast", "--channel", CHANNEL, "--ids", "1,2,3"],
-                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=REPO)
-        assert self.proc.stdout is not None
-        ready = self.proc.stdout.readline()
-        assert ready.startswith(f"ready can-emulator protocol={protocol}"), ready
-
-    def ask(self, line: str) -> str:
-        assert self.proc.stdin is not None and self.proc.stdout is not None
-        self.proc.stdin.write(line + "\n")
-        self.proc.stdin.flush()
-        return self.proc.stdout.readline()
-
-    def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.communicate("quit\n", timeout=20)
-
-
 @pytest.fixture(params=["vesc", "odrive"])
 def over_can(request: Any) -> Iterator[tuple[str, Emulator, HardwareHarness]]:
     protocol = request.param
-    emu = Emulator(protocol)
+    emu = Emulator(protocol, CHANNEL, heartbeat_rate_hz=10.0)  # the firmware's default heartbeat rate
+    assert emu.ready.startswith(f"ready can-emulator protocol={protocol}"), emu.ready
     proc = start(None, f"backend:={protocol}", "can.interface:=udp_multicast", f"can.channel:={CHANNEL}",
                  "can.ids:=[1,2,3]", "can.feedback_timeout_s:=0.5", "command_timeout_s:=2.0")
     h = HardwareHarness()
@@ -61,7 +41,8 @@ def over_can(request: Any) -> Iterator[tuple[str, Emulator, HardwareHarness]]:
         if proc.poll() is None:
             proc.terminate()
             proc.communicate(timeout=15)
-        emu.stop()
+        if emu.proc.poll() is None:
+            emu.stop()
 
 
 def test_nominal_voltage_over_can_drives_at_the_motor_law_speed(over_can):
