@@ -63,7 +63,8 @@ can:
   max_duty: 0.95                      # VESC duty-cycle limit
   # ODrive: velocity = Set_Input_Vel(V / k_e) with the ODrive's vel_gain = 2 pi k_t k_e / R (N m per
   # turn/s) and vel_integrator_gain 0: its own loop is the motor law. torque = Set_Input_Torque of the
-  # law at the measured speed, computed by the host each tick (sensitive to host stalls: see hal/odrive.py).
+  # law at the measured speed, computed by the host each tick (needs the node at >= 200 Hz, and is
+  # sensitive to host stalls: see hal/odrive.py).
   odrive_control: velocity
 
 wheel_dynamics:

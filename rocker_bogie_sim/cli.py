@@ -71,6 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_sim import add_commands
 
     add_commands(sub, _finite)
+    from .cli_climbmap import add_command as add_climbmap
+
+    add_climbmap(sub, _finite)
     from .hal.can_cli import add_command as add_can_emulator
 
     add_can_emulator(sub)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .errors import RockerBogieError
-from .physics.params import RoverParams, load_params
+from .physics.params import WHEELS, RoverParams, load_params
 from .physics.rover_model import build_graph, build_model
 from .physics.scenario import Scenario, load_scenario, scenario_names
 from .physics.simulate import (
@@ -26,6 +26,7 @@ from .physics.simulate import (
     MAX_STEP_S,
     METHODS,
     Stepper,
+    held_wheel,
     run_offline,
     stall_time,
     start_state,
@@ -138,6 +139,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - wall
     traj = res.traj
     st = stall_time(traj)
+    held = held_wheel(traj, {w: res.extra[f"alphaN_{w}"] for w in WHEELS}, st) if st is not None else None
     summary = {
         "scenario": sc.name, "terrain": sc.terrain.spec, "voltage_v": sc.voltage_v,
         "friction_coefficient": params.ground.friction_coefficient,
@@ -145,7 +147,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "distance_m": float(traj["x_G"][-1] - traj["x_G"][0]),
         "mean_speed_m_s": float((traj["x_G"][-1] - traj["x_G"][0]) / max(traj["t"][-1], 1e-12)),
         "final_x_G": float(traj["x_G"][-1]),
-        "stalled": st is not None, "stall_time": st,
+        "stalled": st is not None, "stall_time": st, "stalled_wheel": held,
         "events": res.events,
         "error": res.error or None,
         "real_time_factor": float(traj["t"][-1] / wall) if wall > 0 else None,
@@ -171,7 +173,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     distance = float(traj["x_G"][-1] - traj["x_G"][0])
     print(f"{sc.name}: {float(traj['t'][-1]):.2f} s simulated in {wall:.1f} s; distance {distance:.3f} m, "
           f"mean speed {100 * distance / max(float(traj['t'][-1]), 1e-12):.1f} cm/s"
-          + (f", stalled at {st:.2f} s" if st else ""))
+          + (f", stalled at {st:.2f} s" + (f" (held by the {held} wheel)" if held else "") if st is not None
+             else ""))
     for ev in res.events[:20]:
         print(f"  {ev['time']:6.2f} s  {ev['wheel']:<6} {ev['what']}")
     print(f"wrote {out}/trajectory.csv, summary.json, trajectories.png, velocity.png, forces.png"

@@ -267,10 +267,12 @@ def animate(traj: Trajectory, params: RoverParams, terrain: Terrain, path: str |
     t = tr["t"]
     idx = _frame_indices(t, max_frames)
     n = len(idx)
-    # Wheel spin angle (rad): the spoke turns clockwise when the wheel drives forward.
+    # Wheel spin angle (rad, counter-clockwise): the spoke turns clockwise when the wheel drives
+    # forward. omega_* is relative to the link that carries the motor (the encoder's), so the
+    # link's own angle (bogie psi = rho + beta for A and B, rocker rho for C) is added.
     dt = np.diff(t)
     spin = {w: np.concatenate([[0.0], -np.cumsum(0.5 * (tr[f"omega_{w}"][1:] + tr[f"omega_{w}"][:-1]) * dt)])
-            for w in WHEELS}
+            + (tr["rho"] + (tr["beta"] if w in ("A", "B") else 0.0)) for w in WHEELS}
     frames = []
     for i in idx:
         pose = Pose(x_C=float(tr["x_C"][i]), y_C=float(tr["y_C"][i]), rho=float(tr["rho"][i]),

@@ -4,6 +4,10 @@ Pure functions of a :class:`~rocker_bogie_sim.hal.base.Feedback` and the rover p
 
 * **Odometry** from the wheel speeds: forward speed v = r * mean(omega_i), integrated
   (trapezoidal rule) along the body pitch when a rocker angle sensor reports it, else level.
+  An encoder measures its wheel relative to the link that carries the motor (the bogie for
+  the front and middle wheels, the rocker for the rear); the odometry takes the absolute
+  rates, omega_abs = omega_rel - link rate (:func:`absolute_wheel_speeds`), where the angle
+  sensors report the link rates.
 * **Joint states**: the wheels always; rocker and bogie when angle sensors report them.
 * **Contact forces**, estimates: each wheel's tangential force from its motor current through the
   gearhead, T_i = n eta k_t i_i / r less the motor friction and the rolling resistance (the plant's
@@ -14,6 +18,10 @@ Pure functions of a :class:`~rocker_bogie_sim.hal.base.Feedback` and the rover p
   is exact on flat ground and on a uniform slope. With the tangential forces measured, the four
   equilibrium equations fix the three normal forces and the one force the wheels' net traction
   leaves unbalanced: the D'Alembert force -m a at the CoM G, along the direction C -> A.
+  Each motor's stator is bolted to its link, so the link carries the whole drive torque: the
+  traction at the contact point and the rolling-resistance torque c N r (the normal force
+  acting c r ahead of the contact point, ``statics.equilibrium_system(rolling_arm_m=...)``),
+  as in the plant.
 """
 
 from __future__ import annotations
@@ -63,6 +71,21 @@ def rolling_coefficient(wheel_speed_rad_s: float, params: RoverParams) -> float:
 
 
 # ----------------------------------------------------------------- odometry
+def absolute_wheel_speeds(relative_rad_s: Sequence[float], rocker_rate_rad_s: float | None,
+                          bogie_rate_rad_s: float | None) -> list[float]:
+    """Absolute wheel speeds (rad/s, forward rolling positive) from encoder speeds relative to
+    their links, in WHEEL_ORDER (front, middle, rear).
+
+    Wheel speeds count clockwise (forward rolling), link rates counter-clockwise, so
+    omega_abs = omega_rel - link rate; the bogie's absolute rate is rocker rate + bogie rate.
+    An unknown (None or non-finite) rate counts as 0.
+    """
+    rho_dot = rocker_rate_rad_s if rocker_rate_rad_s is not None and math.isfinite(rocker_rate_rad_s) else 0.0
+    beta_dot = bogie_rate_rad_s if bogie_rate_rad_s is not None and math.isfinite(bogie_rate_rad_s) else 0.0
+    links = (rho_dot + beta_dot, rho_dot + beta_dot, rho_dot)
+    return [float(w) - link for w, link in zip(relative_rad_s, links, strict=True)]
+
+
 def forward_speed_m_s(wheel_speeds_rad_s: Sequence[float], wheel_radius_m: float) -> float:
     """Rover speed along its wheels' path: r times the mean wheel speed (m/s)."""
     if not wheel_speeds_rad_s:
@@ -190,7 +213,8 @@ def estimate_contacts(params: RoverParams, currents_a: Sequence[float], wheel_sp
     settled = measured_pose(params, rocker_rad, bogie_rad)
     drive = np.array([drive_force_n(i, w, params) for i, w in zip(currents_a, wheel_speeds_rad_s, strict=True)])
     rolling = np.array([rolling_coefficient(w, params) for w in wheel_speeds_rad_s])
-    E, b0 = equilibrium_system(params, settled)
+    r = params.wheel_radius_m
+    E, b0 = equilibrium_system(params, settled, rolling_arm_m=[c * r for c in rolling])
     # The load (f u) at G enters b linearly: b(f) = b0 + f db, u the unit vector C -> A.
     ca = settled.points["A"] - settled.points["C"]
     u = ca / float(np.hypot(*ca))

@@ -12,10 +12,13 @@ w_wheel``). Two ways, chosen by ``can.odrive_control`` in the rover config:
 * ``torque``: the host evaluates the law at the measured speed each command tick and sends
   Set_Input_Torque (the ODrive as a current source). The back-EMF damping of the law then acts
   through the host's loop: with this motor (n^2 k_t k_e / R = 14.3 N m s/rad at the wheel against
-  0.07-0.13 kg m^2: rotor, wheel and a third of the body) the mechanical time constant is 5-9 ms,
-  about one 100 Hz tick. Each command therefore uses the feedback received just before it (write
-  drains the bus first); computed from the previous tick's speed instead, the wheels oscillated
-  end to end over udp_multicast. A host loop that stalls for several ticks (a loaded machine)
+  the 0.07 kg m^2 of rotor and wheel, or less where the stator's reaction turns the link the
+  motor is bolted to, the 0.02 kg m^2 bogie) the mechanical time constant is under 5 ms, shorter
+  than a 100 Hz tick. Measured on the emulator's plant: the law sampled at 100 Hz oscillates (the
+  wheels swing between -1.0 and 3.9 rad/s), at 200 Hz it holds the law's speed. Torque mode needs
+  the node at 200 Hz or more (``publish_rate_hz`` and ``can.send_rate_hz``), and each command uses
+  the feedback received just before it (write drains the bus first). A host loop that stalls
+  for several ticks (a loaded machine)
   holds a torque that no longer fits the speed: velocity mode does not have that weakness.
 
 Activate: Clear_Errors, Set_Controller_Mode(velocity or torque, passthrough), a zero input,

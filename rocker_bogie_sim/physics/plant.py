@@ -25,8 +25,8 @@ class Snapshot:
     """Measurements at one instant (SI units)."""
 
     t: float
-    joint_position: list[float]  # JOINTS order: rho, beta (rad), wheel angles (rad)
-    joint_velocity: list[float]  # rad/s
+    joint_position: list[float]  # JOINTS order: rho, beta (rad), wheel angles relative to their links (rad)
+    joint_velocity: list[float]  # rad/s (wheels: relative to the bogie (front, middle) or rocker (rear))
     joint_effort: list[float]  # N m: bogie stop torque on the bogie joint, wheel torques
     x_G: float
     y_G: float

@@ -16,11 +16,24 @@ Junction structure (names as in the graph; every other flow follows from these):
   the geometric penetration) and R (Hunt-Crossley damper) on 1_ni; the rim 0_slipi: r omega =
   v_t + v_slip, with the traction R (regularised Coulomb, mu N tanh(v_slip / v_eps)) on
   1_slipi.
-* Per wheel i, the motor: Se (armature voltage) -> ``1_ii`` (current; I = inductance,
-  R = resistance) -> GY (k_t) -> ``1_mi`` (motor shaft) -> TF (1/n) -> ``1_wi`` (wheel; I =
-  wheel inertia plus the rotor and gearhead inertia reflected through the gear, n^2 J_rotor:
-  the rigid gear would otherwise put one of the two in derivative causality; R = rolling
-  resistance, motor Coulomb friction and gear losses).
+* Per wheel i, the motor, whose stator is bolted to the link that carries the wheel (the bogie
+  for A and B, the rocker/body for C): Se (armature voltage) -> ``1_ii`` (current; I =
+  inductance, R = resistance) -> GY (k_t) -> ``1_mi`` (motor shaft) -> TF (1/n) -> ``1_ri``
+  (the wheel's speed relative to its link; I = wheel inertia plus the rotor and gearhead inertia
+  reflected through the gear, n^2 J_rotor; R = motor Coulomb friction and gear losses) ->
+  ``0_wi``, which splits the relative speed into the wheel's absolute speed ``1_wi`` (the rim:
+  traction, rolling resistance) and the link's rate (wheel speeds count clockwise, link rates
+  counter-clockwise: omega_rel = omega_w + omega_link). The common effort of 0_wi, the torque
+  the drive puts on the wheel, reacts on the link: with the axle force, that is the traction
+  acting on the link at the contact point (the lever arms of eqs. 4.11/4.12). The rolling
+  resistance c N r reacts there too (the normal force acts c r ahead of the contact point).
+* Inertia of the relative motion: clockwise, the rotor turns at n omega_rel - omega_link and the
+  wheel at omega_rel - omega_link, so the kinetic energy has a cross term -(J_wheel + n J_rotor)
+  omega_rel omega_link and a link term (J_wheel + J_rotor) omega_link^2 / 2. Both are left out:
+  with the default config, J_wheel + n J_rotor = 2.3e-3 kg m^2 against 0.0716 kg m^2 on the
+  relative motion (3.2 %), and J_wheel + J_rotor = 2.0e-3 kg m^2 per wheel against the 0.02 kg m^2 bogie and
+  the 0.616 kg m^2 body. Keeping them would put one of the three inertias at 0_wi in derivative
+  causality (a mass matrix that is not diagonal); the graph keeps every storage integral.
 
 The displacement states x_G, y_G, rho, psi integrate the flows of 1_Gx, 1_Gy, 1_rho, 1_psi.
 The signals (positions, contact normals, penetrations, lever arms) are computed from them and
@@ -329,9 +342,14 @@ def build_graph(params: RoverParams) -> BondGraph:
             g.bond(f"0_slip{c}", f"1_slip{c}")
             g.bond(f"1_slip{c}", f"R_traction{c}", name=f"tr{c}")
         mgrp = f"motor_{w}"
+        link = "1_psi" if w in ("A", "B") else "1_rho"  # the motor's stator is bolted to this link
         j_eq = p.wheel_inertia_kg_m2 + n * n * m.rotor_inertia_kg_m2
-        g.add(f"1_w{w}", "1", doc=f"wheel {w} angular velocity (rad/s)", group=mgrp)
-        g.add(f"I_w{w}", "I", inertia=j_eq, doc=f"wheel + reflected rotor inertia {j_eq:.4g} kg m^2", group=mgrp)
+        g.add(f"1_w{w}", "1", doc=f"wheel {w} absolute angular velocity (rad/s)", group=mgrp)
+        g.add(f"0_w{w}", "0", doc=f"torque between wheel {w} and its link (common effort, N m)", group=mgrp)
+        g.add(f"1_r{w}", "1", doc=f"wheel {w} angular velocity relative to its link (rad/s): the gear output",
+              group=mgrp)
+        g.add(f"I_w{w}", "I", inertia=j_eq,
+              doc=f"wheel + reflected rotor inertia {j_eq:.4g} kg m^2, on the relative motion", group=mgrp)
         eps_w = gr.wheel_speed_rad_s
         g.add(f"R_roll{w}", "R", law=f"{gr.rolling_resistance * r!r} * (N_{w}1 + N_{w}2) * tanh(f / {eps_w!r})",
               doc=f"rolling resistance {gr.rolling_resistance:g} N r", group=mgrp)
@@ -339,10 +357,16 @@ def build_graph(params: RoverParams) -> BondGraph:
                f"{m.inductance_h!r})"
         g.add(f"R_gear{w}", "R", law=f"({n * m.coulomb_friction_nm!r} + {loss}) * tanh(f / {eps_w!r})",
               doc=f"motor Coulomb friction and gear losses (efficiency {m.gear_efficiency:g})", group=mgrp)
-        g.bond(f"1_w{w}", f"I_w{w}")
-        g.integrate(f"theta_{w}", f"1_w{w}")  # wheel angle (rad), for joint states
+        # Wheel speeds count clockwise (forward rolling) and link rates counter-clockwise, so
+        # omega_rel = omega_w + omega_link: the motor drives the relative motion, and the common
+        # effort of 0_w (the torque the drive puts on the wheel) reacts on the link.
+        g.bond(f"1_r{w}", f"0_w{w}")
+        g.bond(f"0_w{w}", link)
+        g.bond(f"0_w{w}", f"1_w{w}")
+        g.bond(f"1_r{w}", f"I_w{w}")
+        g.integrate(f"theta_{w}", f"1_r{w}")  # wheel angle relative to its link (rad): the encoder's
         g.bond(f"1_w{w}", f"R_roll{w}")
-        g.bond(f"1_w{w}", f"R_gear{w}")
+        g.bond(f"1_r{w}", f"R_gear{w}")
         for k in SLOTS:
             g.bond(f"1_w{w}", f"TF_r{w}{k}")
         g.add(f"Se_u{w}", "Se", law=f"u_{w}", doc=f"armature voltage of motor {w} (V)", group=mgrp)
@@ -360,7 +384,7 @@ def build_graph(params: RoverParams) -> BondGraph:
         g.bond(f"1_i{w}", f"GY_k{w}")
         g.bond(f"GY_k{w}", f"1_m{w}")
         g.bond(f"1_m{w}", f"TF_n{w}")
-        g.bond(f"TF_n{w}", f"1_w{w}")
+        g.bond(f"TF_n{w}", f"1_r{w}")
     return g
 
 
@@ -410,6 +434,9 @@ def build_model(params: RoverParams, terrain: Terrain, native: bool | None = Non
         probes[f"slip_{w}"] = f"f_tr{w}1"
         probes[f"pen_{w}"] = f"fmax(pen_{w}1, pen_{w}2)"
         probes[f"alpha_{w}"] = f"atan2(sa_{w}1, ca_{w}1)"
+        # Contact angle of the resultant normal force (both slots), 0 without contact.
+        probes[f"alphaN_{w}"] = (f"atan2(-(N_{w}1 * nx_{w}1 + N_{w}2 * nx_{w}2), "
+                                 f"N_{w}1 * ny_{w}1 + N_{w}2 * ny_{w}2 + 1e-12)")
         probes[f"N2_{w}"] = f"N_{w}2"
         probes[f"x_{w}"] = f"{w}_x"
         probes[f"y_{w}"] = f"{w}_y"

@@ -186,7 +186,7 @@ def _tables(model: RoverModel, ts: np.ndarray, xs: np.ndarray, probes: np.ndarra
     traj["beta"] = st["psi"] - st["rho"]
     traj["phi"] = st["rho"].copy()
     for w in WHEELS:
-        traj[f"omega_{w}"] = st[f"p_I_w{w}"] / j_eq
+        traj[f"omega_{w}"] = st[f"p_I_w{w}"] / j_eq  # relative to the wheel's link (what an encoder measures)
         traj[f"i_{w}"] = st[f"p_I_L{w}"] / m.inductance_h
     for w in WHEELS:
         traj[f"N_{w}"] = col[f"N_{w}"]
@@ -522,19 +522,57 @@ def detect_events(traj: dict[str, np.ndarray], extra: dict[str, np.ndarray], ang
     return events
 
 
-def stall_time(traj: dict[str, np.ndarray], speed_m_s: float = 0.01, hold_s: float = 1.0) -> float | None:
-    """First time after which the body stays slower than ``speed_m_s`` for ``hold_s``."""
-    t, v = traj["t"], np.abs(traj["v_G"])
-    moving = np.nonzero(v > 3 * speed_m_s)[0]
-    if len(moving) == 0:
+STALL_WINDOW_S = 1.0
+"""A rover whose CoM advances less than :data:`STALL_PROGRESS_M` over this long is stalled."""
+STALL_PROGRESS_M = 0.002
+HELD_ANGLE_DEG = 5.0
+"""A stalled rover is held by the wheel whose contact angle exceeds the median of the three by
+more than this (a wheel against a face or an edge); on a uniform slope no wheel is named."""
+
+
+def stall_time(traj: dict[str, np.ndarray], window_s: float = STALL_WINDOW_S,
+               progress_m: float = STALL_PROGRESS_M) -> float | None:
+    """When the rover stalled for good: the start of the last stretch of the run in which every
+    window of ``window_s`` sees x_G advance less than ``progress_m``, the final window included.
+
+    Progress, not speed: a rover stuck against a step chatters (v_G oscillates by several cm/s
+    while x_G stays within a fraction of a millimetre), so a speed threshold misses it. A pause
+    that the rover drives on from (a wheel climbing a face moves the CoM little) is no stall.
+    None: the rover was still making progress at the end (or the run is shorter than a window).
+    """
+    t, x = np.asarray(traj["t"], dtype=float), np.asarray(traj["x_G"], dtype=float)
+    if len(t) < 2 or t[-1] - t[0] < window_s:
         return None
-    start = moving[0]
-    slow_since = None
-    for k in range(start, len(t)):
-        if v[k] < speed_m_s:
-            slow_since = t[k] if slow_since is None else slow_since
-            if t[k] - slow_since >= hold_s:
-                return float(slow_since)
-        else:
-            slow_since = None
-    return None
+    # Samples are (nearly) uniform: a window of w samples spans window_s.
+    w = max(2, round(window_s / float(np.median(np.diff(t)))) + 1)
+    if w > len(x):
+        return None
+    win = np.lib.stride_tricks.sliding_window_view(x, w)
+    span = win.max(axis=1) - win.min(axis=1)
+    stuck = span < progress_m
+    if not stuck[-1]:
+        return None
+    moving = np.nonzero(~stuck)[0]
+    return float(t[moving[-1] + 1 if len(moving) else 0])
+
+
+def held_wheel(traj: dict[str, np.ndarray], alpha_rad: dict[str, np.ndarray], t_stall: float,
+               window_s: float = STALL_WINDOW_S) -> str | None:
+    """The wheel (front, middle, rear) that holds a stalled rover, from the contact angles.
+
+    ``alpha_rad``: per wheel key (A, B, C) the contact angle of the resultant contact force
+    (rad), sampled at ``traj['t']``. Averaged over the stall window, the holding wheel is the
+    one whose angle exceeds the median of the three by more than :data:`HELD_ANGLE_DEG` (it
+    pushes against a face or an edge while the others stand on level ground); None when no
+    wheel stands out (a uniform slope).
+    """
+    from .params import WHEEL_NAMES
+
+    t = np.asarray(traj["t"], dtype=float)
+    sel = (t >= t_stall) & (t <= t_stall + window_s)
+    if not np.any(sel):
+        return None
+    mean = {w: float(np.mean(alpha_rad[w][sel])) for w in WHEELS}
+    med = float(np.median(list(mean.values())))
+    w = max(WHEELS, key=lambda k: mean[k])
+    return WHEEL_NAMES[w] if mean[w] - med > math.radians(HELD_ANGLE_DEG) else None

@@ -21,6 +21,7 @@ bisection on mu over LP feasibility problems is kept as an independent check. A 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,8 +53,16 @@ class StaticsResult:
 
 
 def equilibrium_system(params: RoverParams, settled: Settled, fx_n: float = 0.0, fy_n: float = 0.0,
-                       moment_nm: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Equilibrium equations ``E @ [T_A, T_B, T_C, N_A, N_B, N_C] = b``: shapes (4, 6), (4,)."""
+                       moment_nm: float = 0.0, rolling_arm_m: Sequence[float] = (0.0, 0.0, 0.0)
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Equilibrium equations ``E @ [T_A, T_B, T_C, N_A, N_B, N_C] = b``: shapes (4, 6), (4,).
+
+    ``rolling_arm_m`` (per wheel A, B, C): how far ahead of the contact point, along the
+    tangent, the normal force acts. Rolling resistance is that offset: a wheel rolling forward
+    with rolling resistance c carries its normal force c r ahead of the contact point (the
+    torque c N r that resists the wheel reacts on the link that carries its motor). The
+    thesis' statics has none (0).
+    """
     K, G = settled.points["K"], settled.points["G"]
     E = np.zeros((4, 6))
     for j, w in enumerate(WHEELS):
@@ -67,6 +76,7 @@ def equilibrium_system(params: RoverParams, settled: Settled, fx_n: float = 0.0,
             E[0, col] = direction[0]
             E[1, col] = direction[1]
             E[row, col] = _cross(lever, direction)
+        E[row, 3 + j] += float(rolling_arm_m[j])  # (d t) x (N n) = d N
     load = np.array([fx_n, fy_n - params.weight_n])
     b = np.array([-load[0], -load[1], 0.0, -(_cross(G - K, load) + moment_nm)])
     return E, b

@@ -73,6 +73,7 @@ from ..errors import RockerBogieError  # noqa: E402
 from ..hal import Backend, BackendFault, Feedback, HalError, State, available, backend_class  # noqa: E402
 from ..hal.estimate import (  # noqa: E402
     WheelOdometry,
+    absolute_wheel_speeds,
     estimate_contacts,
     integrate_odometry,
     joint_states,
@@ -546,7 +547,8 @@ class PlantNode(Node):
             else None
         finite = all(math.isfinite(v) for v in speeds + currents)
         if finite and (self._odometry is None or fb.t_s >= self._odometry.t_s):
-            self._odometry = integrate_odometry(self._odometry, fb.t_s, speeds, self.params.wheel_radius_m,
+            absolute = absolute_wheel_speeds(speeds, fb.rocker_rate_rad_s, fb.bogie_rate_rad_s)
+            self._odometry = integrate_odometry(self._odometry, fb.t_s, absolute, self.params.wheel_radius_m,
                                                 pitch, rate)
         if self._odometry is not None:
             o = self._odometry

@@ -109,10 +109,12 @@ def test_odrive_velocity_mode_fault_sends_zero_velocity_idle_estop(params):
     r.close()
 
 
-def test_odrive_torque_mode_at_the_node_rate_reaches_the_motor_law_speed(params):
-    """Torque mode as the plant node drives it: write, then update, once per 10 ms tick; write
+def test_odrive_torque_mode_at_200_hz_reaches_the_motor_law_speed(params):
+    """Torque mode as the plant node drives it: write, then update, once per 5 ms tick; write
     drains the bus first, so the torque comes from the newest speed, and the wheels settle at the
-    motor law's speed (from the previous tick's speed they oscillate)."""
+    motor law's speed (from the previous tick's speed they oscillate). With the stator's
+    reaction on the links, the law sampled at 100 Hz oscillates (the wheels swing between -1.0
+    and 3.9 rad/s): torque mode needs the node at 200 Hz or more."""
     r = Rig("odrive", torque_mode(params), timeout_s=0.5)
     r.start()
     m = params.motor
@@ -120,7 +122,7 @@ def test_odrive_torque_mode_at_the_node_rate_reaches_the_motor_law_speed(params)
     for i in range(3000):
         r.t = round(r.t + 0.001, 9)
         r.emu.step(r.t)
-        if i % 10 == 9:  # the node's order: write the command, then update (poll, check health)
+        if i % 5 == 4:  # the node's order: write the command, then update (poll, check health)
             r.backend.write([m.nominal_voltage_v] * 3)
             r.backend.update(r.t, 1)
         if i >= 2000:

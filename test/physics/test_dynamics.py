@@ -39,10 +39,61 @@ def test_nominal_voltage_gives_the_thesis_speed(flat_run):
 
 
 def test_flat_steady_normal_forces_follow_the_lever_rule(flat_run):
-    statics = solve_statics(PARAMS, settle(PARAMS, flat(), 0.0))
-    for w in WHEELS:
-        assert math.isclose(flat_run.traj[f"N_{w}"][-1], statics.normal_n[w], rel_tol=0.03), w
-    assert math.isclose(sum(flat_run.traj[f"N_{w}"][-1] for w in WHEELS), PARAMS.weight_n, rel_tol=1e-3)
+    """The lever rule about K for the bogie and the rocker, with each normal force acting at its
+    centre of pressure: c r ahead of the contact point (the rolling-resistance torque c N r reacts
+    on the link that carries the motor). On flat ground at steady speed the tractions vanish."""
+    tr = flat_run.traj
+    d = PARAMS.ground.rolling_resistance * PARAMS.wheel_radius_m
+    x = {p: tr[f"x_{p}"][-1] for p in ("A", "B", "C", "G")}
+    x["K"] = flat_run.extra["x_K"][-1]
+    weight = PARAMS.weight_n
+    n_c = weight * (x["K"] - x["G"]) / (x["K"] - x["C"] - d)
+    bogie = weight - n_c
+    arm_a, arm_b = x["A"] + d - x["K"], x["K"] - x["B"] - d
+    n_a, n_b = bogie * arm_b / (arm_a + arm_b), bogie * arm_a / (arm_a + arm_b)
+    for w, expected in (("A", n_a), ("B", n_b), ("C", n_c)):
+        assert abs(tr[f"T_{w}"][-1]) < 0.005 * weight, w  # small: their moments shift N by < 0.1 N
+        assert tr[f"N_{w}"][-1] == pytest.approx(expected, rel=0.005, abs=0.2), w
+    assert math.isclose(sum(tr[f"N_{w}"][-1] for w in WHEELS), weight, rel_tol=1e-3)
+
+
+def test_flat_speed_is_the_motor_steady_state_rolling_without_slip(flat_run):
+    tr = flat_run.traj
+    omegas = [wheel_speed_closed_form(PARAMS, V, PARAMS.ground.rolling_resistance * PARAMS.wheel_radius_m
+                                      * tr[f"N_{w}"][-1]) for w in WHEELS]
+    assert tr["v_G"][-1] == pytest.approx(PARAMS.wheel_radius_m * float(np.mean(omegas)), rel=0.005)
+
+
+def test_slope_steady_state_is_the_statics_with_contact_point_lever_arms():
+    """30-degree slope at mu = 0.6, steady climb: the plant's normal forces are the quasi-static
+    equilibrium of its own tractions with the forces at the contact points (eqs. 4.9-4.12) and the
+    normal forces at their centres of pressure (c r ahead, rolling resistance)."""
+    from rocker_bogie_sim.physics.statics import equilibrium_system
+
+    p = dataclasses.replace(PARAMS, ground=dataclasses.replace(PARAMS.ground, friction_coefficient=0.6))
+    res = run_offline(p, slope(30.0, 0.0), V, 6.0, x_rear_m=0.5)
+    assert not res.error
+    tr = res.traj
+    assert abs(tr["v_G"][-1] - tr["v_G"][-100]) < 1e-4  # steady (last 0.5 s)
+    s = settle(p, slope(30.0, 0.0), float(tr["x_C"][-1]))  # a uniform slope: the same pose anywhere
+    d = p.ground.rolling_resistance * p.wheel_radius_m
+    E, b = equilibrium_system(p, s, rolling_arm_m=(d, d, d))
+    T = np.array([tr[f"T_{w}"][-1] for w in WHEELS])
+    N = np.array([tr[f"N_{w}"][-1] for w in WHEELS])
+    n_statics, *_ = np.linalg.lstsq(E[:, 3:], b - E[:, :3] @ T, rcond=None)
+    for k, w in enumerate(WHEELS):
+        assert abs(N[k] - n_statics[k]) <= max(0.5, 0.02 * abs(n_statics[k])), w
+    # The same tractions with the forces at the wheel centres (the grounded-stator machine) would
+    # need other normal forces: the front wheel's differs by more than 1 N.
+    centre = E.copy()
+    for k, w in enumerate(WHEELS):
+        c = s.contacts[w]
+        lever = s.points[w] - s.points["K"]
+        row = 2 if w in ("A", "B") else 3
+        t = np.array([math.cos(c.angle_rad), math.sin(c.angle_rad)])
+        centre[row, k] = lever[0] * t[1] - lever[1] * t[0]
+    n_centre, *_ = np.linalg.lstsq(centre[:, 3:], b - centre[:, :3] @ T, rcond=None)
+    assert abs(n_centre[0] - N[0]) > 1.0
 
 
 @pytest.mark.parametrize("terrain", [flat(), slope(30.0, 0.9)], ids=["flat", "slope30"])

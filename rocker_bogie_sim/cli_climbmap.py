@@ -1,0 +1,86 @@
+"""``rocker-bogie climbmap``: the outcome of a step or ditch crossing over heights and frictions."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from .errors import RockerBogieError
+from .physics.climbmap import KINDS, climb_map, parse_range
+from .physics.params import load_params
+
+CSV_COLUMNS = ("height_m", "friction", "outcome", "wheel", "stall_time_s", "final_x_rear_m", "distance_m", "error")
+
+
+def add_command(sub: Any, finite: Any) -> None:
+    cm = sub.add_parser("climbmap", help="outcome of a step or ditch crossing over heights and frictions",
+                        description="One offline run per (height, friction) cell, on a process pool: crossed, "
+                                    "stalled (with the wheel that holds the rover), unfinished or error. Writes "
+                                    "climbmap.csv, climbmap.json and climbmap.png (the quasi-static limit of each "
+                                    "wheel drawn over the map) to DIR.")
+    cm.add_argument("--terrain", choices=KINDS, default="step", help="obstacle (default: step)")
+    cm.add_argument("--heights", default="0.02:0.14:0.01", metavar="A:B:S",
+                    help="step heights or ditch depths in m, START:STOP:STEP (default 0.02:0.14:0.01)")
+    cm.add_argument("--frictions", default="0.3:1.0:0.05", metavar="A:B:S",
+                    help="friction coefficients, START:STOP:STEP (default 0.3:1.0:0.05)")
+    cm.add_argument("--voltage", type=finite, metavar="V", help="voltage on every motor (default: nominal)")
+    cm.add_argument("--width", type=finite, default=0.4, metavar="M", help="ditch width (m, default 0.4)")
+    cm.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
+                    help="processes (default: the number of cores)")
+    cm.add_argument("--config", metavar="FILE", help="rover YAML")
+    cm.add_argument("--out", metavar="DIR", default="out/climbmap", help="output folder (default: out/climbmap)")
+    cm.set_defaults(func=cmd_climbmap)
+
+
+def cmd_climbmap(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    params = load_params(args.config)
+    r = params.wheel_radius_m
+    heights = parse_range(args.heights, "--heights", 0.0, 2.5 * r)
+    frictions = parse_range(args.frictions, "--frictions", 0.0, 5.0)
+    if not 1 <= args.workers <= 256:
+        raise RockerBogieError(f"--workers {args.workers} is out of range: use 1 ... 256")
+    voltage = params.motor.nominal_voltage_v if args.voltage is None else args.voltage
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise RockerBogieError(f"--out {out}: exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    if not os.access(out, os.W_OK):
+        raise RockerBogieError(f"--out {out}: folder is not writable")
+    bar = tqdm(total=len(heights) * (len(frictions) + 3), desc=f"climb map ({args.terrain})", unit="run",
+               file=sys.stderr, disable=None)
+
+    def progress(done: int, total: int) -> None:
+        bar.update(done - bar.n)
+
+    try:
+        cmap = climb_map(params, args.terrain, heights, frictions, voltage, width_m=args.width,
+                         workers=args.workers, progress=progress)
+    finally:
+        bar.close()
+    with (out / "climbmap.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for c in cmap.cells:
+            w.writerow([f"{c.height_m:.6g}", f"{c.friction:.6g}", c.outcome, c.wheel or "",
+                        "" if c.stall_time_s is None else f"{c.stall_time_s:.3f}", f"{c.final_x_rear_m:.4f}",
+                        f"{c.distance_m:.4f}", c.error])
+    counts = {o: sum(c.outcome == o for c in cmap.cells) for o in ("crossed", "stalled", "unfinished", "error")}
+    summary = {"terrain": cmap.kind, "voltage_v": cmap.voltage_v, "width_m": cmap.width_m,
+               "heights_m": list(cmap.heights_m), "frictions": list(cmap.frictions),
+               "quasi_static_limits": {k: list(v) for k, v in cmap.limits.items()},
+               "counts": counts}
+    (out / "climbmap.json").write_text(json.dumps(summary, indent=2) + "\n")
+    from .analysis.climbmap_plot import save_climb_map
+
+    save_climb_map(cmap, out / "climbmap.png")
+    print(f"climb map ({cmap.kind}, {voltage:g} V): {len(cmap.cells)} runs: " +
+          ", ".join(f"{n} {k}" for k, n in counts.items()))
+    print(f"wrote {out}/climbmap.csv, climbmap.json, climbmap.png")
+    return 0
