@@ -210,3 +210,39 @@ def test_joint_states_hold_the_wheels_and_the_sensed_suspension_joints(params):
     assert names == ["rocker", "bogie", "wheel_front", "wheel_middle", "wheel_rear"]
     assert pos[:2] == [0.1, -0.2]
     assert math.isnan(vel[0]) and math.isnan(eff[1])  # no rate sensor, no effort sensor
+
+
+def test_absolute_wheel_speeds_take_off_the_link_rates():
+    """Encoders measure a wheel against its link: a rover rolling at v on a bogie that pitches up
+    at psi' reads omega_rel = v / r + psi' on the front and middle wheels (clockwise wheels,
+    counter-clockwise links), rho' on the rear."""
+    from rocker_bogie_sim.hal.estimate import absolute_wheel_speeds
+
+    r, v, rho_dot, beta_dot = 0.1, 0.16, 0.05, -0.2
+    rel = [v / r + rho_dot + beta_dot, v / r + rho_dot + beta_dot, v / r + rho_dot]
+    assert absolute_wheel_speeds(rel, rho_dot, beta_dot) == pytest.approx([v / r] * 3)
+    assert absolute_wheel_speeds(rel, None, None) == pytest.approx(rel)
+
+
+def test_plant_wheel_joint_speeds_are_relative_to_their_links():
+    """On the 30-degree slope's foot the bogie pitches: the plant's joint speeds of the front and
+    middle wheels differ from their absolute rim speeds by the bogie's rate, the rear by the rocker's."""
+    from rocker_bogie_sim.hal.estimate import absolute_wheel_speeds
+    from rocker_bogie_sim.physics.params import load_params
+    from rocker_bogie_sim.physics.plant import SimPlant
+    from rocker_bogie_sim.physics.terrain import slope
+
+    params = load_params()
+    plant = SimPlant(params, slope(30.0, 0.8), 1000.0)
+    plant.set_voltages([9.5] * 3)
+    plant.advance_to(1.5, 10_000)  # the front wheel meets the slope at about 1.1 s
+    s = plant.snapshot()
+    x = plant.stepper.x
+    idx = plant.model.states.index
+    # Absolute wheel speed of the rim: the relative momentum's speed minus the link's rate.
+    rho_dot, beta_dot = s.joint_velocity[0], s.joint_velocity[1]
+    assert abs(beta_dot) > 1e-3  # the bogie is turning
+    absolute = absolute_wheel_speeds(s.joint_velocity[2:], rho_dot, beta_dot)
+    psi_dot = x[idx("p_I_bogie")] / params.links.bogie_inertia_kg_m2
+    assert absolute[0] == pytest.approx(s.joint_velocity[2] - psi_dot, abs=1e-9)
+    assert absolute[2] == pytest.approx(s.joint_velocity[4] - rho_dot, abs=1e-9)
