@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ..errors import ConfigError
+from .loader import clip, load_yaml, show
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent.parent / "config" / "rover.yaml"
 
@@ -120,6 +120,51 @@ class RoverParams:
         return self.mass_kg * self.gravity_m_s2
 
 
+_COORD_M = (-10.0, 10.0, True)
+# Type and range of every field: (lo, hi, lo_allowed); hi is always allowed. Numbers are ints or
+# floats (not text, not booleans); the design points and joint limits are pairs of such numbers.
+RANGES: dict[str, tuple[float, float, bool]] = {
+    **{f"geometry.{key}": _COORD_M for key in ("rear_wheel_C", "middle_wheel_B", "front_wheel_A", "pivot_K",
+                                               "body_joint_D", "body_com_G")},
+    "wheel.radius_m": (0.0, 10.0, False),
+    "body.mass_kg": (0.0, 1e5, False),
+    "body.pitch_inertia_kg_m2": (0.0, 1e6, False),
+    "joint_limits.rocker_rad": (-math.pi, math.pi, True),
+    "joint_limits.bogie_rad": (-math.pi, math.pi, True),
+    "gravity_m_s2": (0.0, 100.0, False),
+    "motor.resistance_ohm": (0.0, 1e4, False),
+    "motor.inductance_h": (0.0, 10.0, False),
+    "motor.torque_constant_nm_per_a": (0.0, 100.0, False),
+    "motor.back_emf_v_s_per_rad": (0.0, 100.0, False),
+    "motor.rotor_inertia_kg_m2": (0.0, 10.0, False),
+    "motor.coulomb_friction_nm": (0.0, 100.0, False),
+    "motor.gear_ratio": (0.0, 1e5, False),
+    "motor.gear_efficiency": (0.0, 1.0, False),
+    "motor.nominal_voltage_v": (0.0, 48.0, False),
+    "motor.pole_pairs": (1, 100, True),
+    "can.supply_voltage_v": (0.0, 100.0, False),
+    "can.min_bus_voltage_v": (0.0, 100.0, False),
+    "can.max_duty": (0.0, 1.0, False),
+    "ground.stiffness_n_per_m": (0.0, 1e10, False),
+    "ground.damping_n_s_per_m2": (0.0, 1e12, False),
+    "ground.friction_coefficient": (0.0, 5.0, False),
+    "ground.slip_velocity_m_s": (0.0, 10.0, False),
+    "ground.rolling_resistance": (0.0, 1.0, True),
+    "ground.wheel_speed_rad_s": (0.0, 100.0, False),
+    "links.bogie_inertia_kg_m2": (0.0, 1e4, False),
+    "links.bogie_stop_stiffness_nm_per_rad": (0.0, 1e9, False),
+    "links.bogie_stop_damping_nm_s_per_rad2": (0.0, 1e12, False),
+    "wheel_dynamics.inertia_kg_m2": (0.0, 1e4, False),
+}
+MAX_TEXT_CHARS = 200
+"""Longest text field (``motor.part``)."""
+
+
+def _range_text(path: str) -> str:
+    lo, hi, lo_ok = RANGES[path]
+    return f"{'[' if lo_ok else '('}{lo:g}, {hi:g}]"
+
+
 def _get(tree: Mapping[str, Any], path: str) -> Any:
     node: Any = tree
     for part in path.split("."):
@@ -129,40 +174,40 @@ def _get(tree: Mapping[str, Any], path: str) -> Any:
     return node
 
 
-def _number(tree: Mapping[str, Any], path: str, *, positive: bool = False) -> float:
-    value = _get(tree, path)
-    if isinstance(value, str):  # YAML 1.1 reads 2.0e5 (no sign in the exponent) as text
-        try:
-            value = float(value)
-        except ValueError:
-            raise ConfigError(f"config field '{path}' must be a number, got {value!r}") from None
+def _in_range(path: str, value: Any, shown: str | None = None) -> float:
+    """``value`` as a float, if it is a finite number in ``RANGES[path]``; else a ConfigError."""
+    shown = shown or path
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"config field '{path}' must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(f"config field '{path}' must be finite, got {value!r}")
-    if positive and value <= 0.0:
-        raise ConfigError(f"config field '{path}' must be > 0, got {value!r}")
-    return value
+        raise ConfigError(f"config field '{shown}' must be a number, got {show(value)}")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"config field '{shown}' must be finite, got {show(value)}")
+    lo, hi, lo_ok = RANGES[path]
+    if not ((lo <= value) if lo_ok else (lo < value)) or not value <= hi:  # exact for any int: no overflow
+        if lo == 0.0 and not lo_ok and value <= 0:
+            raise ConfigError(f"config field '{shown}' must be > 0, got {show(value)}")
+        raise ConfigError(f"config field '{shown}' must be in {_range_text(path)}, got {show(value)}")
+    return float(value)
+
+
+def _number(tree: Mapping[str, Any], path: str) -> float:
+    return _in_range(path, _get(tree, path))
 
 
 def _pair(tree: Mapping[str, Any], path: str) -> tuple[float, float]:
     value = _get(tree, path)
     if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise ConfigError(f"config field '{path}' must be a list of two numbers [x, y], got {value!r}")
-    out = []
-    for i, item in enumerate(value):
-        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
-            raise ConfigError(f"config field '{path}[{i}]' must be a finite number, got {item!r}")
-        out.append(float(item))
-    return out[0], out[1]
+        raise ConfigError(f"config field '{path}' must be a list of two numbers [x, y], got {show(value)}")
+    return _in_range(path, value[0], f"{path}[0]"), _in_range(path, value[1], f"{path}[1]")
 
 
 def _check_keys(tree: Mapping[str, Any], path: str, allowed: set[str]) -> None:
+    where = f"'{path}'" if path else "the top level"
+    for key in tree:
+        if not isinstance(key, str):
+            raise ConfigError(f"config field name {show(key)} in {where} must be text")
     unknown = sorted(set(tree) - allowed)
     if unknown:
-        where = f"'{path}'" if path else "the top level"
-        raise ConfigError(f"unknown config field '{(path + '.') if path else ''}{unknown[0]}' in {where}; "
+        raise ConfigError(f"unknown config field '{(path + '.') if path else ''}{clip(unknown[0])}' in {where}; "
                           f"allowed: {', '.join(sorted(allowed))}")
 
 
@@ -190,36 +235,29 @@ def params_from_dict(tree: Mapping[str, Any]) -> RoverParams:
     _check_keys(tree["links"], "links", set(LinkParams.__dataclass_fields__))
     _check_keys(tree["wheel_dynamics"], "wheel_dynamics", {"inertia_kg_m2"})
     part = _get(tree, "motor.part")
-    if not isinstance(part, str):
-        raise ConfigError(f"config field 'motor.part' must be a string, got {part!r}")
+    if not isinstance(part, str) or not 0 < len(part) <= MAX_TEXT_CHARS:
+        raise ConfigError(f"config field 'motor.part' must be text of 1 ... {MAX_TEXT_CHARS} characters, "
+                          f"got {show(part)}")
     motor = MotorParams(part=part, pole_pairs=_pole_pairs(tree),
-                        **{k: _number(tree, f"motor.{k}", positive=True)
+                        **{k: _number(tree, f"motor.{k}")
                            for k in MotorParams.__dataclass_fields__ if k not in ("part", "pole_pairs")})
-    if motor.gear_efficiency > 1.0:
-        raise ConfigError(f"config field 'motor.gear_efficiency' must be in (0, 1], got {motor.gear_efficiency}")
-    ground = GroundParams(**{k: _number(tree, f"ground.{k}", positive=k != "rolling_resistance")
-                             for k in GroundParams.__dataclass_fields__})
-    if ground.rolling_resistance < 0.0:
-        raise ConfigError(f"config field 'ground.rolling_resistance' must be >= 0, got {ground.rolling_resistance}")
-    if ground.friction_coefficient > 5.0:
-        raise ConfigError(f"config field 'ground.friction_coefficient' must be <= 5, got "
-                          f"{ground.friction_coefficient}")
-    links = LinkParams(**{k: _number(tree, f"links.{k}", positive=True) for k in LinkParams.__dataclass_fields__})
+    ground = GroundParams(**{k: _number(tree, f"ground.{k}") for k in GroundParams.__dataclass_fields__})
+    links = LinkParams(**{k: _number(tree, f"links.{k}") for k in LinkParams.__dataclass_fields__})
     points = {short: _pair(tree, f"geometry.{key}") for key, short in _GEOMETRY_KEYS.items()}
     geometry = Geometry(**points)
-    radius = _number(tree, "wheel.radius_m", positive=True)
+    radius = _number(tree, "wheel.radius_m")
     limits = JointLimits(_pair(tree, "joint_limits.rocker_rad"), _pair(tree, "joint_limits.bogie_rad"))
     params = RoverParams(
         geometry=geometry,
         wheel_radius_m=radius,
-        mass_kg=_number(tree, "body.mass_kg", positive=True),
-        pitch_inertia_kg_m2=_number(tree, "body.pitch_inertia_kg_m2", positive=True),
+        mass_kg=_number(tree, "body.mass_kg"),
+        pitch_inertia_kg_m2=_number(tree, "body.pitch_inertia_kg_m2"),
         limits=limits,
-        gravity_m_s2=_number(tree, "gravity_m_s2", positive=True),
+        gravity_m_s2=_number(tree, "gravity_m_s2"),
         motor=motor,
         ground=ground,
         links=links,
-        wheel_inertia_kg_m2=_number(tree, "wheel_dynamics.inertia_kg_m2", positive=True),
+        wheel_inertia_kg_m2=_number(tree, "wheel_dynamics.inertia_kg_m2"),
         can=_can_params(tree),
     )
     validate(params)
@@ -230,7 +268,7 @@ def _pole_pairs(tree: Mapping[str, Any]) -> int:
     """``motor.pole_pairs``: optional (default 1), a whole number 1 ... 100."""
     value = tree["motor"].get("pole_pairs", 1)
     if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 100:
-        raise ConfigError(f"config field 'motor.pole_pairs' must be a whole number 1 ... 100, got {value!r}")
+        raise ConfigError(f"config field 'motor.pole_pairs' must be a whole number 1 ... 100, got {show(value)}")
     return value
 
 
@@ -242,16 +280,14 @@ def _can_params(tree: Mapping[str, Any]) -> CanParams:
         raise ConfigError("config field 'can' must be a mapping")
     _check_keys(tree["can"], "can", set(CanParams.__dataclass_fields__))
     defaults = CanParams()
-    values: dict[str, Any] = {k: _number(tree, f"can.{k}", positive=True) if k in tree["can"] else getattr(defaults, k)
+    values: dict[str, Any] = {k: _number(tree, f"can.{k}") if k in tree["can"] else getattr(defaults, k)
                               for k in CanParams.__dataclass_fields__ if k != "odrive_control"}
     mode = tree["can"].get("odrive_control", defaults.odrive_control)
-    if mode not in ODRIVE_CONTROL_MODES:
-        raise ConfigError(f"config field 'can.odrive_control' = {mode!r} is unknown; allowed: "
+    if not isinstance(mode, str) or mode not in ODRIVE_CONTROL_MODES:
+        raise ConfigError(f"config field 'can.odrive_control' = {show(mode)} is unknown; allowed: "
                           f"{', '.join(ODRIVE_CONTROL_MODES)}")
     values["odrive_control"] = mode
     can = CanParams(**values)
-    if can.max_duty > 1.0:
-        raise ConfigError(f"config field 'can.max_duty' must be in (0, 1], got {can.max_duty}")
     if can.min_bus_voltage_v >= can.supply_voltage_v:
         raise ConfigError(f"config field 'can.min_bus_voltage_v' ({can.min_bus_voltage_v}) must be below "
                           f"can.supply_voltage_v ({can.supply_voltage_v})")
@@ -292,17 +328,7 @@ def validate(p: RoverParams) -> None:
 def load_params(path: str | Path | None = None) -> RoverParams:
     """Read a rover YAML file (default: the packaged config/rover.yaml)."""
     path = Path(path) if path is not None else default_config_path()
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f"cannot read rover config '{path}': {exc.strerror}") from None
-    try:
-        tree = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"rover config '{path}' is not valid YAML{where}") from None
-    return params_from_dict(tree)
+    return params_from_dict(load_yaml(path, "rover config", ConfigError))
 
 
 def config_file(rel: Path | str) -> Path:

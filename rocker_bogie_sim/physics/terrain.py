@@ -10,11 +10,15 @@ point is the wheel centre minus r n. A wheel on a vertical face facing +X has al
 
 Spec grammar (CLI and node parameter): ``flat``, ``slope:angle=30,start=1.0`` (deg, m),
 ``step:height=0.1,start=1.0``, ``ditch:depth=0.1,width=0.4,start=1.0``, ``profile:PATH.csv``.
+A key may appear once; ``start`` is within +-``START_LIMIT_M``.
+
+Extent: every vertex lies within |x|, |y| <= ``EXTENT_M`` (10 km), and the end rays reach
+``_RAY_M`` beyond the first and last vertex. A profile CSV is read by ``loader.read_csv_rows``
+(UTF-8, at most 1 MiB and 10,000 lines).
 """
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +26,12 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import TerrainError
+from .loader import clip, read_csv_rows
 
+EXTENT_M = 1.0e4
+"""Every terrain vertex lies within |x|, |y| <= EXTENT_M (m)."""
+START_LIMIT_M = 1.0e3
+"""``start`` of a slope, step or ditch: within +-START_LIMIT_M (m), as the rover's start x."""
 _RAY_M = 1.0e4
 """Length (m) by which the end segments are extended: the rays of the profile."""
 _TIE_M = 1e-7
@@ -54,6 +63,10 @@ class Terrain:
             raise TerrainError(f"terrain needs at least two (x, y) vertices, got shape {v.shape}")
         if not np.all(np.isfinite(v)):
             raise TerrainError("terrain vertices must be finite numbers")
+        if np.any(np.abs(v) > EXTENT_M):
+            i = int(np.argmax(np.any(np.abs(v) > EXTENT_M, axis=1)))
+            raise TerrainError(f"terrain vertex {i} ({v[i, 0]:g}, {v[i, 1]:g}) is outside the terrain's extent "
+                               f"|x|, |y| <= {EXTENT_M:g} m")
         if np.any(np.diff(v[:, 0]) < 0):
             i = int(np.argmax(np.diff(v[:, 0]) < 0)) + 1
             raise TerrainError(f"terrain x must not decrease: vertex {i} has x = {v[i, 0]} after {v[i - 1, 0]}")
@@ -81,7 +94,8 @@ class Terrain:
         x0, x1 = self._p0[:, 0], self._p1[:, 0]
         hits = np.nonzero((x0 <= x) & (x < x1))[0]
         if len(hits) == 0:
-            raise TerrainError(f"x = {x} m is outside the terrain's extent of +-{_RAY_M:g} m")
+            raise TerrainError(f"x = {x} m is outside the terrain, which ends {_RAY_M:g} m beyond its first and "
+                               f"last vertex: [{x0[0]:g}, {x1[-1]:g}] m")
         return int(hits[-1])
 
     def height(self, x: float) -> float:
@@ -186,6 +200,11 @@ class Terrain:
 
 
 # --------------------------------------------------------------------- factories
+def _check_start(kind: str, start_m: float) -> None:
+    if not abs(start_m) <= START_LIMIT_M:
+        raise TerrainError(f"{kind} start={start_m:g} m is out of range: use |start| <= {START_LIMIT_M:g}")
+
+
 def flat() -> Terrain:
     return Terrain(np.array([[0.0, 0.0], [1.0, 0.0]]), spec="flat")
 
@@ -194,6 +213,7 @@ def slope(angle_deg: float = 30.0, start_m: float = 1.0) -> Terrain:
     """Flat ground up to ``start_m``, then a uniform incline of ``angle_deg`` (negative: down)."""
     if not -60.0 <= angle_deg <= 60.0 or angle_deg == 0.0:
         raise TerrainError(f"slope angle={angle_deg:g} deg is out of range: use -60 <= angle <= 60, not 0")
+    _check_start("slope", start_m)
     a = math.radians(angle_deg)
     v = np.array([[start_m - 1.0, 0.0], [start_m, 0.0], [start_m + math.cos(a), math.sin(a)]])
     return Terrain(v, spec=f"slope:angle={angle_deg:g},start={start_m:g}")
@@ -203,6 +223,7 @@ def step(height_m: float = 0.1, start_m: float = 1.0) -> Terrain:
     """A vertical step of ``height_m`` (negative: a drop) at ``start_m``."""
     if height_m == 0.0 or abs(height_m) > 2.0:
         raise TerrainError(f"step height={height_m:g} m is out of range: use 0 < |height| <= 2")
+    _check_start("step", start_m)
     v = np.array([[start_m - 1.0, 0.0], [start_m, 0.0], [start_m, height_m], [start_m + 1.0, height_m]])
     return Terrain(v, spec=f"step:height={height_m:g},start={start_m:g}")
 
@@ -213,6 +234,7 @@ def ditch(depth_m: float = 0.1, width_m: float = 0.4, start_m: float = 1.0) -> T
         raise TerrainError(f"ditch depth={depth_m:g} m is out of range: use 0 < depth <= 2")
     if not 0.0 < width_m <= 20.0:
         raise TerrainError(f"ditch width={width_m:g} m is out of range: use 0 < width <= 20")
+    _check_start("ditch", start_m)
     s = start_m
     v = np.array([[s - 1.0, 0.0], [s, 0.0], [s, -depth_m], [s + width_m, -depth_m], [s + width_m, 0.0],
                   [s + width_m + 1.0, 0.0]])
@@ -222,33 +244,34 @@ def ditch(depth_m: float = 0.1, width_m: float = 0.4, start_m: float = 1.0) -> T
 def profile(path: str | Path) -> Terrain:
     """A profile from a CSV file with x,y columns (m); a header line is allowed."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise TerrainError(f"cannot read terrain profile '{path}': {exc.strerror}") from None
+    name = clip(str(path), 400)
     rows: list[tuple[float, float]] = []
     seen_header = False
-    for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
+    for lineno, row in read_csv_rows(path, "terrain profile", TerrainError):
         if not row or all(not cell.strip() for cell in row) or row[0].lstrip().startswith("#"):
             continue
         if len(row) != 2:
-            raise TerrainError(f"terrain profile '{path}' line {lineno}: expected 2 columns x,y, got {len(row)}")
+            raise TerrainError(f"terrain profile '{name}' line {lineno}: expected 2 columns x,y, got {len(row)}")
         try:
             x, y = float(row[0]), float(row[1])
         except ValueError:
             if not rows and not seen_header:
                 seen_header = True
                 continue  # header (the first line that is not a comment)
-            raise TerrainError(f"terrain profile '{path}' line {lineno}: not a number: {','.join(row)!r}") from None
+            raise TerrainError(f"terrain profile '{name}' line {lineno}: not a number: {clip(','.join(row))!r}") \
+                from None
         if not (math.isfinite(x) and math.isfinite(y)):
-            raise TerrainError(f"terrain profile '{path}' line {lineno}: x and y must be finite, got {x}, {y}")
+            raise TerrainError(f"terrain profile '{name}' line {lineno}: x and y must be finite, got {x}, {y}")
+        if abs(x) > EXTENT_M or abs(y) > EXTENT_M:
+            raise TerrainError(f"terrain profile '{name}' line {lineno}: x, y = {x:g}, {y:g} is outside the "
+                               f"terrain's extent |x|, |y| <= {EXTENT_M:g} m")
         rows.append((x, y))
     if len(rows) < 2:
-        raise TerrainError(f"terrain profile '{path}' needs at least two x,y rows, has {len(rows)}")
+        raise TerrainError(f"terrain profile '{name}' needs at least two x,y rows, has {len(rows)}")
     try:
         return Terrain(np.array(rows), spec=f"profile:{path}")
     except TerrainError as exc:
-        raise TerrainError(f"terrain profile '{path}': {exc}") from None
+        raise TerrainError(f"terrain profile '{name}': {exc}") from None
 
 
 _KINDS: dict[str, dict[str, float]] = {
@@ -269,23 +292,27 @@ def parse_terrain(spec: str) -> Terrain:
             raise TerrainError("terrain 'profile' needs a file: profile:PATH.csv")
         return profile(rest)
     if kind not in _KINDS:
-        raise TerrainError(f"unknown terrain kind '{kind}'; allowed: {', '.join([*_KINDS, 'profile'])}")
+        raise TerrainError(f"unknown terrain kind '{clip(kind)}'; allowed: {', '.join([*_KINDS, 'profile'])}")
     values = dict(_KINDS[kind])
+    given: set[str] = set()
     if rest.strip():
         for item in rest.split(","):
             key, eq, raw = item.partition("=")
             key = key.strip()
             if not eq:
-                raise TerrainError(f"terrain '{kind}': expected key=value, got '{item}'")
+                raise TerrainError(f"terrain '{kind}': expected key=value, got '{clip(item)}'")
             if key not in values:
                 allowed = ", ".join(values) if values else "none"
-                raise TerrainError(f"terrain '{kind}' has no key '{key}'; allowed: {allowed}")
+                raise TerrainError(f"terrain '{kind}' has no key '{clip(key)}'; allowed: {allowed}")
+            if key in given:
+                raise TerrainError(f"terrain '{kind}': key '{key}' is given twice")
+            given.add(key)
             try:
                 value = float(raw)
             except ValueError:
-                raise TerrainError(f"terrain '{kind}': {key}={raw!r} is not a number") from None
+                raise TerrainError(f"terrain '{kind}': {key}={clip(raw)!r} is not a number") from None
             if not math.isfinite(value):
-                raise TerrainError(f"terrain '{kind}': {key}={raw} must be finite")
+                raise TerrainError(f"terrain '{kind}': {key}={clip(raw.strip())} must be finite")
             values[key] = value
     if kind == "flat":
         return flat()

@@ -7,14 +7,14 @@ import math
 from pathlib import Path
 
 import pytest
-import yaml
 
 from rocker_bogie_sim.errors import ConfigError
+from rocker_bogie_sim.physics.loader import load_yaml
 from rocker_bogie_sim.physics.params import default_config_path, load_params, params_from_dict
 
 
 def _tree() -> dict:
-    return yaml.safe_load(default_config_path().read_text())
+    return load_yaml(default_config_path(), "rover config", ConfigError)
 
 
 def test_defaults_follow_thesis_table_6_1(params):
@@ -52,7 +52,7 @@ def test_missing_field_is_named(path):
     ("ground.friction_coefficient", -0.1, "ground.friction_coefficient. must be > 0"),
     ("wheel.radius_m", 0.0, "wheel.radius_m' must be > 0"),
     ("geometry.pivot_K", [0.5], r"geometry.pivot_K' must be a list of two numbers"),
-    ("geometry.pivot_K", [0.5, float("inf")], r"geometry.pivot_K\[1\]' must be a finite number"),
+    ("geometry.pivot_K", [0.5, float("inf")], r"geometry.pivot_K\[1\]' must be finite"),
     ("joint_limits.rocker_rad", [0.1, 0.5], "joint_limits.rocker_rad' must be"),
     ("geometry.pivot_K", [0.2, 0.08], "pivot_K must lie between"),
     ("geometry.front_wheel_A", [0.648, 0.05], "must have the same y"),
