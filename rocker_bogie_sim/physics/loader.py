@@ -221,8 +221,9 @@ _StrictLoader.add_constructor(None, _undefined)
 
 def parse_yaml(text: str, what: str, name: str, error: type[RockerBogieError]) -> Any:
     """Parse one YAML document strictly (see the module docstring); ``error`` names ``what 'name'``."""
-    loader = _StrictLoader(text)
+    loader: _StrictLoader | None = None
     try:
+        loader = _StrictLoader(text)  # checks for unprintable characters first
         return loader.get_single_data()
     except _Refused as exc:
         where = f" line {exc.line}" if exc.line is not None else ""
@@ -234,7 +235,8 @@ def parse_yaml(text: str, what: str, name: str, error: type[RockerBogieError]) -
         detail = f": {clip(str(problem), 80)}" if problem else ""
         raise error(f"{what} '{name}' is not valid YAML{where}{detail}") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def load_yaml(path: str | Path, what: str, error: type[RockerBogieError]) -> Any:
