@@ -3,7 +3,7 @@
 # Geometry is given as design points in the NOMINAL POSE: flat ground, rocker angle
 # rho = 0, bogie angle beta = 0, rear wheel axle C at the origin, X forward (C -> A),
 # Y up. The thesis' Fig. 6.1, which would fix the whole geometry, is missing; the
-# choices below and their reasons (see also README, "Model choices"):
+# choices below and their reasons (see also docs/model.md, "Model choices"):
 #   * s1 = C->B = 0.389 m and s2 = B->A = 0.259 m (Table 6.1), all axles level.
 #   * D (rocker-body joint) at x = 0.344 m, y_b = 0.229 m and the body CoM G at
 #     x = 0.344 m, y_c = 0.220 m, both measured from the rear axle (Table 6.1).
@@ -71,7 +71,7 @@ wheel_dynamics:
   inertia_kg_m2: 2.0e-3               # 0.3 kg rim-heavy wheel, 0.1 m radius (estimate)
 
 # Small physical link inertia that keeps every storage element in integral causality (see
-# README "Bond graph"): the bogie (about K). The rocker moves with the body (phi = rho).
+# docs/model.md, "Causality"): the bogie (about K). The rocker moves with the body (phi = rho).
 links:
   bogie_inertia_kg_m2: 0.02
   bogie_stop_stiffness_nm_per_rad: 2000.0
