@@ -34,6 +34,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..physics.kinematics import Pose, differential_pitch, points
+from ..physics.motor import wheel_torque_nm as wheel_torque_nm  # re-exported
 from ..physics.params import WHEELS, MotorParams, RoverParams
 from ..physics.settle import Settled, settle
 from ..physics.statics import equilibrium_system
@@ -45,11 +46,6 @@ IN_CONTACT_N = 1e-3
 
 
 # ----------------------------------------------------------------- motor law
-def wheel_torque_nm(current_a: float, motor: MotorParams) -> float:
-    """Motor torque referred to the wheel, before the gearhead's losses: n k_t i (N m)."""
-    return motor.gear_ratio * motor.torque_constant_nm_per_a * current_a
-
-
 def drive_force_n(current_a: float, wheel_speed_rad_s: float, params: RoverParams) -> float:
     """Force the drive puts on the ground at the rim, before rolling resistance (N, + forward).
 

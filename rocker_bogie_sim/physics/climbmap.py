@@ -28,8 +28,8 @@ import numpy as np
 
 from ..errors import RockerBogieError
 from .climb import WHEEL_KEYS, climb
+from .motor import wheel_speed_closed_form
 from .params import WHEELS, RoverParams
-from .rover_model import wheel_speed_closed_form
 from .simulate import held_wheel, run_offline, stall_time
 from .terrain import Terrain, ditch, step
 

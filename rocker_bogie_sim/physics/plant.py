@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .motor import reflected_inertia_kg_m2, wheel_torque_nm
 from .params import WHEEL_NAMES, WHEELS, RoverParams
 from .rover_model import build_model
 from .simulate import Stepper, start_state
@@ -58,8 +59,7 @@ class SimPlant:
         self._idx = {s: i for i, s in enumerate(self.model.states)}
         probes = self.model.compiled.probes
         self._p = {name: probes.index(name) for name in probes}
-        m = params.motor
-        self._j_eq = params.wheel_inertia_kg_m2 + m.gear_ratio ** 2 * m.rotor_inertia_kg_m2
+        self._j_eq = reflected_inertia_kg_m2(params)
 
     @property
     def t(self) -> float:
@@ -95,7 +95,7 @@ class SimPlant:
         psi_dot = x[i["p_I_bogie"]] / p.links.bogie_inertia_kg_m2
         omegas = [x[i[f"p_I_w{w}"]] / self._j_eq for w in WHEELS]
         currents = [x[i[f"p_I_L{w}"]] / m.inductance_h for w in WHEELS]
-        torques = [m.gear_ratio * m.torque_constant_nm_per_a * c for c in currents]
+        torques = [wheel_torque_nm(c, m) for c in currents]
         lo, hi = p.limits.bogie_rad
         beta = psi - rho
         over = max(beta - hi, 0.0) + min(beta - lo, 0.0)

@@ -52,13 +52,14 @@ import numpy as np
 from .bondgraph.codegen import Assign, CompiledModel, ModelSpec, generate
 from .bondgraph.core import BondGraph
 from .bondgraph.native import NativeModel, build_native, c_source
+from .motor import reflected_inertia_kg_m2
 from .params import WHEELS, RoverParams
 from .terrain import Terrain
 
 SLOTS = ("1", "2")
+"""Contact slots per wheel: a wheel in a corner touches two features (floor and wall) at once."""
 _SECOND_CONTACT_DEG = 20.0
 """A second contact of a wheel must push in a direction this different from the first's."""
-"""Contact slots per wheel: a wheel in a corner touches two features (floor and wall) at once."""
 BODY_POINTS = ("C", "K")
 """Points of the rocker/body with velocity junctions (D only moves with them: a signal)."""
 BOGIE_POINTS = ("A", "B")
@@ -343,7 +344,7 @@ def build_graph(params: RoverParams) -> BondGraph:
             g.bond(f"1_slip{c}", f"R_traction{c}", name=f"tr{c}")
         mgrp = f"motor_{w}"
         link = "1_psi" if w in ("A", "B") else "1_rho"  # the motor's stator is bolted to this link
-        j_eq = p.wheel_inertia_kg_m2 + n * n * m.rotor_inertia_kg_m2
+        j_eq = reflected_inertia_kg_m2(p)
         g.add(f"1_w{w}", "1", doc=f"wheel {w} absolute angular velocity (rad/s)", group=mgrp)
         g.add(f"0_w{w}", "0", doc=f"torque between wheel {w} and its link (common effort, N m)", group=mgrp)
         g.add(f"1_r{w}", "1", doc=f"wheel {w} angular velocity relative to its link (rad/s): the gear output",
@@ -445,7 +446,7 @@ def build_model(params: RoverParams, terrain: Terrain, native: bool | None = Non
         probes[f"y_{name}"] = f"{name}_y"
     m = params.motor
     gr = params.ground
-    j_eq = params.wheel_inertia_kg_m2 + m.gear_ratio ** 2 * m.rotor_inertia_kg_m2
+    j_eq = reflected_inertia_kg_m2(params)
     stiff = {}
     for w in WHEELS:
         stiff[f"I_L{w}"] = repr(m.resistance_ohm / m.inductance_h)
@@ -483,18 +484,6 @@ def build_model(params: RoverParams, terrain: Terrain, native: bool | None = Non
         source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters, helpers)
         lib = build_native(source, terrain_segments(terrain))
     return RoverModel(params=params, terrain=terrain, compiled=compiled, native=lib)
-
-
-def wheel_speed_closed_form(params: RoverParams, voltage_v: float, load_torque_nm: float) -> float:
-    """Steady wheel speed (rad/s) of one drive at a constant voltage and wheel load torque.
-
-    Motor: V = R i + k_e n omega; wheel: n k_t i = tau_load + n tau_c + (1 - eta) n k_t |i|
-    (for omega > 0 and i > 0), so i = (tau_load + n tau_c) / (eta n k_t).
-    """
-    m = params.motor
-    n = m.gear_ratio
-    i = (load_torque_nm + n * m.coulomb_friction_nm) / (m.gear_efficiency * n * m.torque_constant_nm_per_a)
-    return (voltage_v - m.resistance_ohm * i) / (m.back_emf_v_s_per_rad * n)
 
 
 def initial_state(model: RoverModel, pose_points: dict[str, np.ndarray], rho: float, psi: float,

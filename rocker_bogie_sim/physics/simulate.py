@@ -23,6 +23,7 @@ from scipy.integrate import solve_ivp
 from ..errors import RockerBogieError
 from .bondgraph.native import METHODS as NATIVE_METHODS
 from .bondgraph.native import geometry_dependencies, jacobian_structure
+from .motor import reflected_inertia_kg_m2
 from .params import WHEELS, RoverParams
 from .rover_model import RoverModel, build_model, initial_state
 from .settle import settle
@@ -173,7 +174,7 @@ def _tables(model: RoverModel, ts: np.ndarray, xs: np.ndarray, probes: np.ndarra
     p = model.params
     col = {name: probes[:, i] for i, name in enumerate(c.probes)}
     m = p.motor
-    j_eq = p.wheel_inertia_kg_m2 + m.gear_ratio ** 2 * m.rotor_inertia_kg_m2
+    j_eq = reflected_inertia_kg_m2(p)
     st = {name: xs[i] for i, name in enumerate(c.states)}
     v_gx = st["p_I_mx"] / p.mass_kg
     v_gy = st["p_I_my"] / p.mass_kg

@@ -17,7 +17,7 @@ from rocker_bogie_sim.hal.can_backend import SEND_ATTEMPTS
 from rocker_bogie_sim.hal.odrive import motor_torque_for, motor_velocity_setpoint_rev_s, vel_gain_nm_per_rev_s
 from rocker_bogie_sim.hal.registry import backend_class
 from rocker_bogie_sim.hal.vesc import duty_for
-from rocker_bogie_sim.physics.rover_model import wheel_speed_closed_form
+from rocker_bogie_sim.physics.motor import wheel_speed_closed_form
 
 from .rig import Rig
 

@@ -121,3 +121,10 @@ def test_bad_graphs_are_named():
     g.bond("a", "i")
     with pytest.raises(ValueError, match="junction 'a' needs at least two bonds"):
         g.validate()
+
+
+def test_causality_error_is_a_project_error():
+    from rocker_bogie_sim.errors import RockerBogieError
+    from rocker_bogie_sim.physics.bondgraph import CausalityError
+
+    assert issubclass(CausalityError, RockerBogieError)

@@ -13,8 +13,8 @@ import pytest
 
 from rocker_bogie_sim.physics.climb import WHEEL_KEYS, climb
 from rocker_bogie_sim.physics.climbmap import parse_range, run_cell
+from rocker_bogie_sim.physics.motor import wheel_speed_closed_form
 from rocker_bogie_sim.physics.params import load_params
-from rocker_bogie_sim.physics.rover_model import wheel_speed_closed_form
 from rocker_bogie_sim.physics.simulate import held_wheel, stall_time
 
 PARAMS = load_params()

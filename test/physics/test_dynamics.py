@@ -10,8 +10,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from rocker_bogie_sim.physics.climb import climb
+from rocker_bogie_sim.physics.motor import wheel_speed_closed_form
 from rocker_bogie_sim.physics.params import WHEELS, load_params
-from rocker_bogie_sim.physics.rover_model import build_model, wheel_speed_closed_form
+from rocker_bogie_sim.physics.rover_model import build_model
 from rocker_bogie_sim.physics.settle import settle
 from rocker_bogie_sim.physics.simulate import run_offline, run_stepper, start_state
 from rocker_bogie_sim.physics.statics import solve_statics

@@ -104,7 +104,7 @@ def test_linear_stiff_motor_follows_its_closed_form(method):
 
 
 def test_rover_motor_steady_state_matches_the_closed_form_with_rodas4():
-    from rocker_bogie_sim.physics.rover_model import wheel_speed_closed_form
+    from rocker_bogie_sim.physics.motor import wheel_speed_closed_form
     from rocker_bogie_sim.physics.settle import settle
     from rocker_bogie_sim.physics.statics import solve_statics
 

@@ -11,8 +11,8 @@ from typing import Any
 
 import pytest
 
+from rocker_bogie_sim.physics.motor import wheel_speed_closed_form
 from rocker_bogie_sim.physics.params import load_params
-from rocker_bogie_sim.physics.rover_model import wheel_speed_closed_form
 
 from ..conftest import only_loopback
 from ..hal.test_can_udp import Emulator

@@ -26,10 +26,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ...errors import RockerBogieError
+
 KINDS = ("Se", "Sf", "I", "C", "R", "TF", "MTF", "GY", "0", "1")
 
 
-class CausalityError(ValueError):
+class CausalityError(RockerBogieError, ValueError):
     """The graph cannot be given integral causality (derivative causality or a conflict)."""
 
 
