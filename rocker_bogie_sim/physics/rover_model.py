@@ -46,6 +46,7 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from importlib import resources
 
 import numpy as np
 
@@ -146,67 +147,11 @@ def terrain_contact_function(terrain: Terrain) -> Callable[[float, float], tuple
     return contact
 
 
-C_TERRAIN = r"""
-#define SECOND_CONTACT_COS %(cos_sep)r
-static int rb_below(const double* T, int nT, double px, double py) {
-    for (int i = 0; i < nT; ++i) {
-        const double* s = T + 7 * i;
-        if (s[2] > 0.0 && s[0] <= px && px < s[0] + s[2]) return py < s[1] + (px - s[0]) / s[2] * s[3];
-    }
-    return 0;
-}
-static void rb_one(const double* T, int nT, double px, double py, const double* s, double qx, double qy,
-                   double d2, int at_end, double* o) {
-    double dist = sqrt(d2);
-    if (dist > 1e-12) {
-        double nx = (px - qx) / dist, ny = (py - qy) / dist;
-        int inside = at_end ? rb_below(T, nT, px, py) : (nx * s[5] + ny * s[6] < 0.0);
-        if (inside) { o[0] = -dist; o[1] = -nx; o[2] = -ny; } else { o[0] = dist; o[1] = nx; o[2] = ny; }
-    } else { o[0] = 0.0; o[1] = s[5]; o[2] = s[6]; }
-}
-static void rb_closest(const double* s, double px, double py, double* qx, double* qy, double* d2, int* end) {
-    double t = ((px - s[0]) * s[2] + (py - s[1]) * s[3]) * s[4];
-    *end = t <= 0.0 || t >= 1.0;
-    if (*end) {
-        t = t < 0.0 ? 0.0 : 1.0;
-        *qx = s[0] + t * s[2];
-        *qy = s[1] + t * s[3];
-    } else {  /* foot of the perpendicular from the normal component (no cancellation on long segments) */
-        double h = (px - s[0]) * s[5] + (py - s[1]) * s[6];
-        *qx = px - h * s[5];
-        *qy = py - h * s[6];
-    }
-    *d2 = (px - *qx) * (px - *qx) + (py - *qy) * (py - *qy);
-}
-/* Same algorithm as terrain_contact_function in rover_model.py. */
-#define RB_CACHE 64
-static void terrain_contact(const double* T, int nT, double px, double py, double* o) {
-    double best = 1e300, bqx = 0.0, bqy = 0.0, qx, qy, d2;
-    double cq[RB_CACHE][3];
-    int ce[RB_CACHE];
-    int bi = 0, bend = 0, end;
-    for (int i = 0; i < nT; ++i) {
-        rb_closest(T + 7 * i, px, py, &qx, &qy, &d2, &end);
-        if (i < RB_CACHE) { cq[i][0] = qx; cq[i][1] = qy; cq[i][2] = d2; ce[i] = end; }
-        if (d2 < best) { best = d2; bqx = qx; bqy = qy; bi = i; bend = end; }
-    }
-    rb_one(T, nT, px, py, T + 7 * bi, bqx, bqy, best, bend, o);
-    double second = 1e300, cqx = 0.0, cqy = 0.0;
-    int ci = -1, cend = 0;
-    double sgn = o[0] >= 0.0 ? 1.0 : -1.0;
-    for (int i = 0; i < nT; ++i) {
-        if (i < RB_CACHE) { qx = cq[i][0]; qy = cq[i][1]; d2 = cq[i][2]; end = ce[i]; }  /* first pass's */
-        else rb_closest(T + 7 * i, px, py, &qx, &qy, &d2, &end);
-        if (d2 >= second || d2 > 1.0) continue;
-        double dist = sqrt(d2);
-        if (dist <= 1e-12) continue;
-        if (((px - qx) * o[1] + (py - qy) * o[2]) / dist * sgn > SECOND_CONTACT_COS) continue;
-        second = d2; cqx = qx; cqy = qy; ci = i; cend = end;
-    }
-    if (ci < 0) { o[3] = 1e3; o[4] = 0.0; o[5] = 1.0; }
-    else rb_one(T, nT, px, py, T + 7 * ci, cqx, cqy, second, cend, o + 3);
-}
-"""
+def terrain_contact_c() -> str:
+    """The C of the contact query, ``terrain_contact`` (physics/terrain_contact.c, the same
+    algorithm as :func:`terrain_contact_function`), with its angle between two contacts defined."""
+    text = resources.files("rocker_bogie_sim.physics").joinpath("terrain_contact.c").read_text(encoding="utf-8")
+    return f"#define SECOND_CONTACT_COS {math.cos(math.radians(_SECOND_CONTACT_DEG))!r}\n{text}"
 
 
 def terrain_segments(terrain: Terrain) -> np.ndarray:
@@ -479,8 +424,8 @@ def build_model(params: RoverParams, terrain: Terrain, native: bool | None = Non
         native = os.environ.get("ROCKER_BOGIE_NATIVE", "1") != "0"
     lib = None
     if native:
-        helpers = C_TERRAIN % {"cos_sep": math.cos(math.radians(_SECOND_CONTACT_DEG))}
-        source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters, helpers)
+        source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters,
+                          terrain_contact_c())
         lib = build_native(source, terrain_segments(terrain))
     return RoverModel(params=params, terrain=terrain, compiled=compiled, native=lib)
 

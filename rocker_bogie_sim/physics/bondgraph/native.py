@@ -9,16 +9,30 @@ equations' structure, :func:`jacobian_structure`), the stage systems solved with
 rows (x' = p / m) eliminated, error control on rtol/atol (RMS norm, step rejection), and the
 samples from a cubic Hermite interpolant with their probes and blow-up checks, many steps per
 call. Without a C compiler everything still runs on the Python backend.
+
+Like a compiler toolchain, in two steps. :func:`c_source` writes one translation unit: the fixed
+C, kept as files in ``c/`` (``rbs.h``: the interface; ``rbs_steps.c``, ``rbs_ros.c``: the
+loops), around the generated part (:func:`generated_c`: sizes, ``rbs_rhs``, ``rbs_rhs_g``) and
+the model's helpers (the rover's terrain contact, ``physics/terrain_contact.c``).
+:func:`build_native` compiles it with ``CFLAGS`` (``-Wall -Wextra``; the tests add ``-Werror``)
+into ``$XDG_CACHE_HOME/rocker_bogie_sim/model_<hash>.so``, the hash of the source, the compiler
+and the flags, so each source is compiled once. The generated part of a small graph is held by
+a golden file (test/physics/golden/, regenerated with ``ROCKER_BOGIE_REGEN_GOLDEN=1``).
 """
 
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import tempfile
+import warnings
+from collections.abc import Sequence
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -26,363 +40,56 @@ import numpy as np
 from .codegen import Assign
 
 _P = ctypes.c_void_p
-STEP_LOOP = r"""
-void rbs_steps(int n, double dt, double* t, double* x, const double* u, double* dx, double* pr,
-               const double* T, int nT, const int* lam, int n_p, const int* dk, const int* dp,
-               const double* dm, int n_d, const int* rk, int n_r) {
-    for (int s = 0; s < n; ++s) {
-        rbs_rhs(*t, x, u, dx, pr, T, nT);
-        for (int i = 0; i < n_p; ++i) {
-            double l = lam[i] >= 0 ? pr[lam[i]] : 0.0;
-            x[i] += dt * dx[i] / (1.0 + dt * l);
-        }
-        for (int i = 0; i < n_d; ++i) x[dk[i]] += dt * x[dp[i]] / dm[i];
-        for (int i = 0; i < n_r; ++i) x[rk[i]] += dt * dx[rk[i]];
-        *t += dt;
-    }
-}
-"""
-ROS_LOOP = r"""
-/* ---- adaptive linearly implicit (Rosenbrock) integrator over rbs_rhs ---- */
-#include <string.h>
-#define RBS_MAXS 6
-typedef struct {
-    int s;               /* stages */
-    double elo;          /* order of the error estimate + 1 */
-    double ga[RBS_MAXS], al[RBS_MAXS], M[RBS_MAXS], E[RBS_MAXS];
-    double A[RBS_MAXS][RBS_MAXS], C[RBS_MAXS][RBS_MAXS];
-    int newf[RBS_MAXS];
-} rbs_tab;
-
-/* Coefficients in the form of Hairer & Wanner (1996), IV.7 (transformed: K_i = h gamma_ii k_i): */
-/* (I/(h g) - J) K_i = f(t + al_i h, y + sum_j A_ij K_j) + sum_j C_ij/h K_j + h ga_i f_t.          */
-static void rbs_fill(rbs_tab* T, int s, const double* a, const double* c) {
-    int k = 0;
-    for (int i = 0; i < s; ++i) for (int j = 0; j < i; ++j) { T->A[i][j] = a[k]; T->C[i][j] = c[k]; ++k; }
-}
-static int rbs_tableau(int method, rbs_tab* T) {
-    memset(T, 0, sizeof *T);
-    if (method == 0) {  /* RODAS4: stiffly accurate, L-stable, order 4(3), 6 stages */
-        static const double a[15] = {1.544, 0.9466785280815826, 0.2557011698983284, 3.314825187068521,
-            2.896124015972201, 0.9986419139977817, 1.221224509226641, 6.019134481288629, 12.53708332932087,
-            -0.6878860361058950, 1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 1.0};
-        static const double c[15] = {-5.6688, -2.430093356833875, -0.2063599157091915, -0.1073529058151375,
-            -9.594562251023355, -20.47028614809616, 7.496443313967647, -10.24680431464352, -33.99990352819905,
-            11.70890893206160, 8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136,
-            -6.058818238834054};
-        static const double al[6] = {0.0, 0.386, 0.21, 0.63, 1.0, 1.0};
-        static const double ga[6] = {0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0};
-        T->s = 6; T->elo = 4.0; rbs_fill(T, 6, a, c);
-        for (int i = 0; i < 6; ++i) { T->al[i] = al[i]; T->ga[i] = ga[i]; T->newf[i] = 1; }
-        T->M[0] = a[6]; T->M[1] = a[7]; T->M[2] = a[8]; T->M[3] = a[9]; T->M[4] = 1.0; T->M[5] = 1.0;
-        T->E[5] = 1.0;
-        return 0;
-    }
-    if (method == 1) {  /* RODAS3: stiffly accurate, order 3(2), 4 stages (3 new f evaluations) */
-        static const double a[6] = {0.0, 2.0, 0.0, 2.0, 0.0, 1.0};
-        static const double c[6] = {4.0, 1.0, -1.0, 1.0, -1.0, -8.0 / 3.0};
-        static const double m[4] = {2.0, 0.0, 1.0, 1.0};
-        static const double al[4] = {0.0, 0.0, 1.0, 1.0};
-        static const double ga[4] = {0.5, 1.5, 0.0, 0.0};
-        T->s = 4; T->elo = 3.0; rbs_fill(T, 4, a, c);
-        for (int i = 0; i < 4; ++i) { T->al[i] = al[i]; T->ga[i] = ga[i]; T->M[i] = m[i]; T->newf[i] = 1; }
-        T->newf[1] = 0; T->E[3] = 1.0;
-        return 0;
-    }
-    return -1;
-}
-
-typedef struct {
-    const double* T; int nT;
-    const double* u_tab; const double* u_t; int n_ut;  /* input samples (piecewise linear); n_ut == 1: constant */
-    int k_u;                                           /* cursor into u_t */
-    double u[RBS_NU];
-    long calls;
-} rbs_ctx;
-
-static void rbs_input(rbs_ctx* c, double t) {
-    if (c->n_ut <= 1) return;
-    int k = c->k_u;
-    while (k > 0 && c->u_t[k] > t) --k;
-    while (k < c->n_ut - 2 && c->u_t[k + 1] <= t) ++k;
-    c->k_u = k;
-    double t0 = c->u_t[k], t1 = c->u_t[k + 1];
-    double th = t1 > t0 ? (t - t0) / (t1 - t0) : 0.0;
-    th = th < 0.0 ? 0.0 : (th > 1.0 ? 1.0 : th);
-    const double* u0 = c->u_tab + k * RBS_NU;
-    for (int i = 0; i < RBS_NU; ++i) c->u[i] = (1.0 - th) * u0[i] + th * u0[RBS_NU + i];
-}
-static void rbs_f(rbs_ctx* c, double t, const double* x, double* dx) {
-    rbs_input(c, t);
-    rbs_rhs(t, x, c->u, dx, 0, c->T, c->nT);
-    c->calls++;
-}
-/* f with the geometry stored in G (reuse 0), or taken from G (reuse 1: x differs only in momenta). */
-static void rbs_fg(rbs_ctx* c, double t, const double* x, double* dx, double* G, int reuse) {
-    rbs_input(c, t);
-    rbs_rhs_g(t, x, c->u, dx, G, reuse, c->T, c->nT);
-    c->calls++;
-}
-static int rbs_lu(double* a, int n, int* piv) {  /* in place, partial pivoting, row-major n x n */
-    for (int k = 0; k < n; ++k) {
-        int p = k; double big = fabs(a[k * n + k]);
-        for (int i = k + 1; i < n; ++i) if (fabs(a[i * n + k]) > big) { big = fabs(a[i * n + k]); p = i; }
-        piv[k] = p;
-        if (big == 0.0 || !isfinite(big)) return -1;
-        if (p != k)
-            for (int j = 0; j < n; ++j) { double tmp = a[k * n + j]; a[k * n + j] = a[p * n + j]; a[p * n + j] = tmp; }
-        double inv = 1.0 / a[k * n + k];
-        for (int i = k + 1; i < n; ++i) {
-            double l = a[i * n + k] * inv;
-            if (l == 0.0) continue;
-            a[i * n + k] = l;
-            for (int j = k + 1; j < n; ++j) a[i * n + j] -= l * a[k * n + j];
-        }
-    }
-    return 0;
-}
-static void rbs_lusolve(const double* a, const int* piv, const double* dinv, double* b) {
-    const int n = RBS_NK;
-    for (int k = 0; k < n; ++k) { int p = piv[k]; if (p != k) { double tmp = b[k]; b[k] = b[p]; b[p] = tmp; } }
-    /* column-oriented substitutions: independent updates, no chain of dependent sums */
-    for (int j = 0; j < n; ++j) { double bj = b[j]; for (int i = j + 1; i < n; ++i) b[i] -= a[i * n + j] * bj; }
-    for (int j = n - 1; j >= 0; --j) {
-        double bj = b[j] * dinv[j];
-        b[j] = bj;
-        for (int i = 0; i < j; ++i) b[i] -= a[i * n + j] * bj;
-    }
-}
-/* The stage matrix W = g I - J with the integrator rows eliminated: a row d whose only entry is
- * J[d][j(d)] (j(d) kept, no diagonal), as x_G' = p_x / m, gives K_d = (r_d + J[d][j] K_j) / g, and the
- * kept rows RBS_KP solve (g I - J_RR - J_RD J_DR / g) K_R = r_R + J_RD r_D / g. The split (RBS_KP,
- * RBS_ED, RBS_EJ, RBS_POS) comes from the equations' structure, fixed at code generation. */
-static int rbs_factor(const double* J, double g, double* Gr, int* piv, double* dinv) {
-    const int m = RBS_NK;
-    for (int a = 0; a < m; ++a) {
-        const double* Ja = J + RBS_KP[a] * RBS_N;
-        for (int b = 0; b < m; ++b) Gr[a * m + b] = -Ja[RBS_KP[b]];
-        Gr[a * m + a] += g;
-    }
-    for (int e = 0; e < RBS_NE; ++e) {
-        int d = RBS_ED[e], j = RBS_EJ[e], b = RBS_POS[j];
-        double c = J[d * RBS_N + j] / g;
-        if (c == 0.0) continue;
-        for (int a = 0; a < m; ++a) Gr[a * m + b] -= J[RBS_KP[a] * RBS_N + d] * c;
-    }
-    if (rbs_lu(Gr, m, piv) != 0) return -1;
-    for (int a = 0; a < m; ++a) dinv[a] = 1.0 / Gr[a * m + a];
-    return 0;
-}
-static void rbs_solve(const double* J, double g, const double* Gr, const int* piv, const double* dinv, double* r) {
-    const int m = RBS_NK;
-    const double ginv = 1.0 / g;
-    double rr[RBS_N], rd[RBS_N];
-    for (int e = 0; e < RBS_NE; ++e) rd[e] = r[RBS_ED[e]] * ginv;
-    for (int a = 0; a < m; ++a) {
-        const double* Ja = J + RBS_KP[a] * RBS_N;
-        double v = r[RBS_KP[a]];
-        for (int e = 0; e < RBS_NE; ++e) v += Ja[RBS_ED[e]] * rd[e];
-        rr[a] = v;
-    }
-    rbs_lusolve(Gr, piv, dinv, rr);
-    for (int e = 0; e < RBS_NE; ++e) {
-        int d = RBS_ED[e], j = RBS_EJ[e];
-        r[d] = rd[e] + J[d * RBS_N + j] * rr[RBS_POS[j]] * ginv;
-    }
-    for (int a = 0; a < m; ++a) r[RBS_KP[a]] = rr[a];
-}
-/* Forward-difference Jacobian (row-major). cols: groups of columns with no row in common (structurally),
- * each as [count, col, col, ...], one f evaluation per group; pat: the structural non-zeros (row-major). */
-static void rbs_jac(rbs_ctx* c, double t, const double* x, const double* f0, const int* cols, int ncol,
-                    const int* pat, const int* geo_dep, double* G, double* J) {
-    double xp[RBS_N], fp[RBS_N], d[RBS_N];
-    memcpy(xp, x, sizeof xp);
-    memset(J, 0, sizeof(double) * RBS_N * RBS_N);
-    for (int q = 0; q < ncol;) {
-        int cnt = cols[q];
-        const int* g = cols + q + 1;
-        for (int k = 0; k < cnt; ++k) {
-            int j = g[k];
-            double dj = 1.4901161193847656e-08 * fmax(fabs(x[j]), 1e-3);
-            xp[j] = x[j] + dj;
-            d[j] = xp[j] - x[j];
-        }
-        int reuse = 1;
-        for (int k = 0; k < cnt; ++k) if (geo_dep[g[k]]) reuse = 0;
-        if (reuse) rbs_fg(c, t, xp, fp, G, 1); else rbs_f(c, t, xp, fp);
-        for (int k = 0; k < cnt; ++k) {
-            int j = g[k];
-            for (int i = 0; i < RBS_N; ++i) if (pat[i * RBS_N + j]) J[i * RBS_N + j] = (fp[i] - f0[i]) / d[j];
-            xp[j] = x[j];
-        }
-        q += cnt + 1;
-    }
-}
-static void rbs_hermite(double t0, double h, const double* y0, const double* f0, const double* y1,
-                        const double* f1, double t, double* y) {
-    double th = (t - t0) / h, th2 = th * th, th3 = th2 * th;
-    double h00 = 2 * th3 - 3 * th2 + 1, h10 = th3 - 2 * th2 + th, h01 = -2 * th3 + 3 * th2, h11 = th3 - th2;
-    for (int i = 0; i < RBS_N; ++i) y[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i];
-}
-
-/* stats: [0] steps accepted, [1] rejected, [2] rhs calls, [3] Jacobians, [4] LU factorisations,
- *        [5] status (0 ok, 1 not finite, 2 penetration, 3 step too small, 4 call budget), [6] samples written
- * io: [0] t (in/out), [1] h (in: proposed, out: next), [2] time of the failure
- * Samples at ts[0..n_s-1] (ts increasing, > t) are written to xs (n_s x N) and pr (n_s x NPR). */
-int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab, const double* u_t, int n_ut,
-            const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,
-            const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
-            long budget, long* stats, const double* Tseg, int nT) {
-    rbs_tab tab;
-    if (rbs_tableau(method, &tab) != 0) return -1;
-    rbs_ctx c = {Tseg, nT, u_tab, u_t, n_ut, 0, {0}, 0};
-    for (int i = 0; i < RBS_NU; ++i) c.u[i] = u_tab[i];
-    const int s = tab.s;
-    double t = io[0], h = io[1];
-    double f0[RBS_N], f1[RBS_N], y1[RBS_N], yi[RBS_N], K[RBS_MAXS][RBS_N], fs[RBS_N], ft[RBS_N];
-    double J[RBS_N * RBS_N], G[RBS_N * RBS_N], dxs[RBS_N], prb[RBS_NPR > 0 ? RBS_NPR : 1], geo[RBS_NG];
-    int piv[RBS_N];
-    const int non_auto = n_ut > 1;
-    double dinv[RBS_N];
-    int k_s = 0, status = 0, reject_last = 0, jac_age = 1;  /* accepted steps since the Jacobian */
-    long acc = 0, rej = 0, njac = 0, nlu = 0;
-    double h_lu = -1.0;
-    rbs_fg(&c, t, x, f0, geo, 0);
-    if (h <= 0.0) h = 1e-6;
-    while (k_s < n_s && status == 0) {
-        if (c.calls > budget) { status = 4; break; }
-        double rem = t_end - t;
-        if (rem <= 1e-14 * fmax(1.0, fabs(t_end))) {  /* at the end: samples at t_end */
-            while (k_s < n_s) {
-                memcpy(xs + (long)k_s * RBS_N, x, sizeof f0);
-                k_s++;
-            }
-            break;
-        }
-        if (h > h_max) h = h_max;
-        if (h >= rem || rem - h < 0.01 * h) h = rem;  /* no sliver before the end */
-        if (h < 1e-14 * fmax(1.0, fabs(t))) { status = 3; break; }
-        if (jac_age > 0) {  /* a new Jacobian at each new point (not again after a rejection) */
-            rbs_jac(&c, t, x, f0, cols, ncol, pat, geo_dep, geo, J);
-            njac++; jac_age = 0; h_lu = -1.0;
-        }
-        double g = 1.0 / (h * tab.ga[0]);
-        if (h != h_lu) {
-            nlu++;
-            if (rbs_factor(J, g, G, piv, dinv) != 0) { h *= 0.25; reject_last = 1; rej++; h_lu = -1.0; continue; }
-            h_lu = h;
-        }
-        if (non_auto) {  /* f_t by a forward difference in t */
-            double dt = 1.4901161193847656e-08 * fmax(fabs(t), 1.0);
-            rbs_f(&c, t + dt, x, ft);
-            for (int i = 0; i < RBS_N; ++i) ft[i] = (ft[i] - f0[i]) / dt;
-        }
-        double Ch[RBS_MAXS][RBS_MAXS];
-        for (int st = 0; st < s; ++st) for (int j = 0; j < st; ++j) Ch[st][j] = tab.C[st][j] / h;
-        for (int st = 0; st < s; ++st) {
-            if (st == 0) memcpy(fs, f0, sizeof fs);
-            else if (tab.newf[st]) {
-                for (int i = 0; i < RBS_N; ++i) {
-                    double v = x[i];
-                    for (int j = 0; j < st; ++j) v += tab.A[st][j] * K[j][i];
-                    yi[i] = v;
-                }
-                rbs_f(&c, t + tab.al[st] * h, yi, fs);
-            }
-            for (int i = 0; i < RBS_N; ++i) {
-                double v = fs[i];
-                for (int j = 0; j < st; ++j) v += Ch[st][j] * K[j][i];
-                if (non_auto) v += h * tab.ga[st] * ft[i];
-                K[st][i] = v;
-            }
-            rbs_solve(J, g, G, piv, dinv, K[st]);
-        }
-        double e2 = 0.0;
-        for (int i = 0; i < RBS_N; ++i) {
-            double v = x[i], e = 0.0;
-            for (int j = 0; j < s; ++j) { v += tab.M[j] * K[j][i]; e += tab.E[j] * K[j][i]; }
-            y1[i] = v;
-            double sc = atol[i] + rtol * fmax(fabs(x[i]), fabs(v));
-            e2 += (e / sc) * (e / sc);
-        }
-        double en = sqrt(e2 / RBS_N);
-        if (!isfinite(en)) en = 1e10;
-        double fac = en > 0.0 ? 0.9 * pow(en, -1.0 / tab.elo) : 6.0;
-        fac = fac < 0.2 ? 0.2 : (fac > 6.0 ? 6.0 : fac);
-        if (en <= 1.0) {
-            double t1 = (h >= rem) ? t_end : t + h;
-            rbs_fg(&c, t1, y1, f1, geo, 0);
-            /* samples in (t, t1] from the cubic Hermite interpolant */
-            while (k_s < n_s && ts[k_s] <= t1 + 1e-12 * fmax(1.0, fabs(t1))) {
-                double* xo = xs + (long)k_s * RBS_N;
-                if (ts[k_s] >= t1) memcpy(xo, y1, sizeof y1);
-                else rbs_hermite(t, t1 - t, x, f0, y1, f1, ts[k_s], xo);
-                k_s++;
-            }
-            memcpy(x, y1, sizeof y1);
-            memcpy(f0, f1, sizeof f1);
-            t = t1;
-            acc++; jac_age++;
-            if (reject_last && fac > 1.0) fac = 1.0;
-            reject_last = 0;
-            h *= fac;
-        } else {
-            rej++;
-            reject_last = 1;
-            h *= (en >= 1e10 ? 0.1 : fac);
-        }
-    }
-    /* probes and blow-up checks at the samples written */
-    int n_ok = 0;
-    for (int k = 0; k < k_s; ++k) {
-        double* xo = xs + (long)k * RBS_N;
-        int bad = 0;
-        for (int i = 0; i < RBS_N; ++i) if (!isfinite(xo[i])) bad = 1;
-        if (bad) { status = 1; io[2] = ts[k]; break; }
-        rbs_input(&c, ts[k]);
-        rbs_rhs(ts[k], xo, c.u, dxs, pr ? pr + (long)k * RBS_NPR : prb, Tseg, nT);
-        const double* p = pr ? pr + (long)k * RBS_NPR : prb;
-        for (int q = 0; q < n_pen; ++q) if (p[pen[q]] > max_pen) bad = 1;
-        if (bad) { status = 2; io[2] = ts[k]; break; }
-        n_ok++;
-    }
-    if (status == 1 || status == 2) { /* state at the failure stays in xs[n_ok] */ }
-    else if (status != 0) io[2] = t;
-    io[0] = t; io[1] = h;
-    stats[0] += acc; stats[1] += rej; stats[2] += c.calls; stats[3] += njac; stats[4] += nlu;
-    stats[5] = status; stats[6] = n_ok;
-    return n_ok;
-}
-"""
 METHODS = {"rodas4": 0, "rodas3": 1}
 """The C integrator's Rosenbrock methods (``rbs_ros``): name -> number."""
-CFLAGS = ("-O3", "-fno-math-errno")
+CFLAGS = ("-O3", "-fno-math-errno", "-Wall", "-Wextra")
+"""Compiler flags of the runtime build (the sources compile without a warning: a test adds -Werror)."""
+_FIXED_C = ("rbs_steps.c", "rbs_ros.c")
+"""The fixed C of the engine (``c/``), after the generated part, in this order; ``c/rbs.h`` first."""
+_INCLUDE_RBS = re.compile(r'^#include "rbs\.h"\n', re.M)
 
 
-def _c_locals(states: list[str], inputs: list[str], params: dict[str, float]) -> list[str]:
-    """The C locals every generated function opens with: states from x, inputs from u, parameters."""
-    return ([f"    const double {s} = x[{i}];" for i, s in enumerate(states)]
-            + [f"    const double {s} = u[{i}];" for i, s in enumerate(inputs)]
-            + [f"    const double {name} = {float(value)!r};" for name, value in params.items()])
+@functools.cache
+def fixed_c(name: str) -> str:
+    """The text of a fixed C file of the engine (``bondgraph/c/<name>``, installed as package data)."""
+    return resources.files("rocker_bogie_sim.physics.bondgraph").joinpath("c", name).read_text(encoding="utf-8")
 
 
-def _c_call(a: Assign, indent: str, declare: str, comment: str = "") -> list[str]:
-    """C lines of a multi-output terrain call: the output array, the call, then each target
+def _live(ordered: list[Assign], roots: tuple[str, ...]) -> set[str]:
+    """The names the assignments whose first target starts with one of ``roots`` read, directly or
+    through other assignments: what a generated function must compute (the rest is dead code)."""
+    need: set[str] = set()
+    for a in reversed(ordered):  # ordered by dependency: every reader comes after the writer
+        if a.targets[0].startswith(roots) or need.intersection(a.targets):
+            need.update(a.names_used())
+    return need
+
+
+def _c_locals(states: list[str], inputs: list[str], params: dict[str, float], need: set[str]) -> list[str]:
+    """The C locals a generated function opens with: the states from x, inputs from u and parameters it uses."""
+    return ([f"    const double {s} = x[{i}];" for i, s in enumerate(states) if s in need]
+            + [f"    const double {s} = u[{i}];" for i, s in enumerate(inputs) if s in need]
+            + [f"    const double {name} = {float(value)!r};" for name, value in params.items() if name in need])
+
+
+def _c_call(a: Assign, indent: str, declare: str, need: set[str], comment: str = "") -> list[str]:
+    """C lines of a multi-output terrain call: the output array, the call, then each target used
     (``declare`` is "const double " for a new local, "" to assign a declared one)."""
     assert a.call is not None
     fn, args = a.call
     out = f"_o_{a.targets[0]}"
     return ([f"{indent}double {out}[{len(a.targets)}];{comment}", f"{indent}{fn}(T, nT, {', '.join(args)}, {out});"]
-            + [f"{indent}{declare}{t_name} = {out}[{k}];" for k, t_name in enumerate(a.targets)])
+            + [f"{indent}{declare}{t_name} = {out}[{k}];" for k, t_name in enumerate(a.targets) if t_name in need])
 
 
-def c_source(ordered: list[Assign], states: list[str], inputs: list[str], params: dict[str, float],
-             helpers: str) -> str:
-    """C source of ``rbs_rhs`` (and the fixed-step loop) from the ordered assignments."""
-    lines = ["#include <math.h>", helpers,
-             "void rbs_rhs(double t, const double* x, const double* u, double* dx, double* probes, "
+def generated_c(ordered: list[Assign], states: list[str], inputs: list[str], params: dict[str, float]) -> str:
+    """The generated part of a model's C source: the sizes and the stage-system split (``RBS_*``,
+    see ``c/rbs.h``), ``rbs_rhs`` and ``rbs_rhs_g``, from the ordered assignments. Assignments no
+    derivative or probe needs are left out (as are, in ``rbs_rhs_g``, those only probes need)."""
+    need = _live(ordered, ("__dx_", "__pr_"))
+    lines = ["void rbs_rhs(double t, const double* x, const double* u, double* dx, double* probes, "
              "const double* T, int nT) {", "    (void)t; (void)T; (void)nT;"]
-    lines += _c_locals(states, inputs, params)
+    lines += _c_locals(states, inputs, params, need)
     probe_lines = []
     for a in ordered:
         target = a.targets[0]
@@ -390,8 +97,10 @@ def c_source(ordered: list[Assign], states: list[str], inputs: list[str], params
             probe_lines.append(f"        probes[{target[5:]}] = {a.expr};  /* {a.origin} */")
         elif target.startswith("__dx_"):
             lines.append(f"    dx[{target[5:]}] = {a.expr};  /* {a.origin} */")
+        elif not need.intersection(a.targets):
+            continue
         elif a.call is not None:
-            lines += _c_call(a, "    ", "const double ", f"  /* {a.origin} */")
+            lines += _c_call(a, "    ", "const double ", need, f"  /* {a.origin} */")
         else:
             lines.append(f"    const double {target} = {a.expr};  /* {a.origin} */")
     lines.append("    if (probes) {")
@@ -402,7 +111,16 @@ def c_source(ordered: list[Assign], states: list[str], inputs: list[str], params
     geo_lines, n_geo = _geometry_rhs(ordered, states, inputs, params)
     defines = (f"#define RBS_N {len(states)}\n#define RBS_NPR {n_probes}\n#define RBS_NU {len(inputs)}\n"
                f"#define RBS_NG {max(n_geo, 1)}\n" + _reduction_source(ordered, states))
-    return "\n".join(lines) + "\n" + "\n".join(geo_lines) + "\n" + STEP_LOOP + defines + ROS_LOOP
+    return defines + "\n".join(lines) + "\n" + "\n".join(geo_lines) + "\n"
+
+
+def c_source(ordered: list[Assign], states: list[str], inputs: list[str], params: dict[str, float],
+             helpers: str) -> str:
+    """The C source of a model, one translation unit: ``c/rbs.h``, the ``helpers`` (C functions the
+    equations call: the rover's terrain contact), the generated part (:func:`generated_c`), then
+    the fixed-step loop and the Rosenbrock integrator (``c/rbs_steps.c``, ``c/rbs_ros.c``)."""
+    fixed = [_INCLUDE_RBS.sub("", fixed_c(name)) for name in _FIXED_C]
+    return "\n".join([fixed_c("rbs.h"), helpers, generated_c(ordered, states, inputs, params), *fixed])
 
 
 def integrator_rows(pat: np.ndarray) -> tuple[list[int], list[tuple[int, int]]]:
@@ -460,18 +178,19 @@ def geometry_assignments(ordered: list[Assign], states: list[str], inputs: list[
 def _geometry_rhs(ordered: list[Assign], states: list[str], inputs: list[str],
                   params: dict[str, float]) -> tuple[list[str], int]:
     """``rbs_rhs_g``: dx only, the geometry computed and stored in G (reuse 0) or read from G (reuse 1)."""
-    geo = geometry_assignments(ordered, states, inputs, params)
+    need = _live(ordered, ("__dx_",))
+    geo = [a for a in geometry_assignments(ordered, states, inputs, params) if need.intersection(a.targets)]
     geo_ids = {id(a) for a in geo}
-    targets = [t for a in geo for t in a.targets]
+    targets = [t for a in geo for t in a.targets if t in need]
     lines = ["void rbs_rhs_g(double t, const double* x, const double* u, double* dx, double* G, int reuse, "
-             "const double* T, int nT) {", "    (void)t; (void)T; (void)nT;"]
-    lines += _c_locals(states, inputs, params)
+             "const double* T, int nT) {", "    (void)t; (void)T; (void)nT; (void)G;"]
+    lines += _c_locals(states, inputs, params, need)
     if targets:
         lines.append(f"    double {', '.join(targets)};")
     lines.append("    if (!reuse) {")
     for a in geo:
         if a.call is not None:
-            lines += _c_call(a, "        ", "", f"  /* {a.origin} */")
+            lines += _c_call(a, "        ", "", need, f"  /* {a.origin} */")
         else:
             lines.append(f"        {a.targets[0]} = {a.expr};  /* {a.origin} */")
     for k, t_name in enumerate(targets):
@@ -486,8 +205,10 @@ def _geometry_rhs(ordered: list[Assign], states: list[str], inputs: list[str],
             continue
         if target.startswith("__dx_"):
             lines.append(f"    dx[{target[5:]}] = {a.expr};")
+        elif not need.intersection(a.targets):
+            continue
         elif a.call is not None:
-            lines += _c_call(a, "    ", "const double ")
+            lines += _c_call(a, "    ", "const double ", need)
         else:
             lines.append(f"    const double {target} = {a.expr};")
     lines.append("}")
@@ -623,12 +344,31 @@ def jacobian_structure(ordered: list[Assign], states: list[str]) -> tuple[np.nda
     return np.array(flat, dtype=np.int32), pat
 
 
+def compile_c(cc: str, source_file: Path, library: Path,
+              flags: Sequence[str] = CFLAGS) -> subprocess.CompletedProcess[str]:
+    """Compile a C source file into a shared library: the compiler's exit status and messages."""
+    return subprocess.run([cc, *flags, "-shared", "-fPIC", "-o", str(library), str(source_file), "-lm"],
+                          capture_output=True, text=True, timeout=120)
+
+
+_warned = False
+"""Whether a failed compilation has been reported (once per process)."""
+
+
+def _warn_once(message: str) -> None:
+    global _warned
+    if not _warned:
+        _warned = True
+        warnings.warn(message, RuntimeWarning, stacklevel=3)
+
+
 def build_native(source: str, terrain_segments: np.ndarray) -> NativeModel | None:
-    """Compile (once per source, cached) and load; None when no C compiler works."""
+    """Compile (once per source, compiler and flags: cached) and load; None when no C compiler
+    works. A compiler that fails is reported once per process, with its messages."""
     cc = compiler()
     if cc is None:
         return None
-    digest = hashlib.sha256((source + " ".join(CFLAGS)).encode()).hexdigest()[:20]
+    digest = hashlib.sha256("\0".join((source, cc, *CFLAGS)).encode()).hexdigest()[:20]
     folder = cache_dir()
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -640,9 +380,16 @@ def build_native(source: str, terrain_segments: np.ndarray) -> NativeModel | Non
         src = folder / f"model_{digest}.c"
         src.write_text(source)
         tmp = folder / f"model_{digest}.{os.getpid()}.so"
-        proc = subprocess.run([cc, *CFLAGS, "-shared", "-fPIC", "-o", str(tmp), str(src), "-lm"], capture_output=True,
-                              text=True, timeout=120)
+        fallback = "the equations run in Python (slower)"
+        try:
+            proc = compile_c(cc, src, tmp)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            _warn_once(f"C compiler {cc} did not run ({exc}); {fallback}")
+            return None
         if proc.returncode != 0:
+            tmp.unlink(missing_ok=True)
+            _warn_once(f"C compiler {cc} failed on {src} (exit status {proc.returncode}); {fallback}:\n"
+                       f"{proc.stderr.strip()}")
             return None
         tmp.replace(lib)
     return NativeModel(lib, terrain_segments)
