@@ -30,11 +30,12 @@ import can
 
 from . import can_angle
 from .base import N_WHEELS, WHEEL_ORDER, Backend, Feedback, State, WheelFeedback
+from .can_bus import CAN_ERR_BUSOFF, FALLBACK_CHANNEL, open_bus
 from .can_frames import FrameError
-from .errors import BackendConfigError, CommunicationError
+from .errors import BackendConfigError
 
 OPTION_KEYS = ("interface", "channel", "bitrate", "ids", "feedback_timeout_s", "angle_sensor_id", "send_rate_hz")
-DEFAULTS: dict[str, Any] = {"interface": "socketcan", "channel": "can0", "bitrate": 500000,
+DEFAULTS: dict[str, Any] = {"interface": "socketcan", "channel": FALLBACK_CHANNEL, "bitrate": 500000,
                             "feedback_timeout_s": 0.2, "angle_sensor_id": -1, "send_rate_hz": 100.0}
 SEND_ATTEMPTS = 3  # a send that fails this many times in a row is a fault
 SEND_RETRY_PAUSE_S = 0.0005
@@ -42,7 +43,6 @@ SEND_TIMEOUT_S = 0.002
 RECV_ERRORS_FOR_FAULT = 3  # consecutive receive errors that make a fault
 MAX_FRAMES_PER_UPDATE = 5000
 ZERO_RESEND_S = 0.1  # in FAULT the zero commands are repeated at this period
-CAN_ERR_BUSOFF = 0x40  # SocketCAN error class bit in an error frame's id
 
 if TYPE_CHECKING:
     from ..physics.params import RoverParams
@@ -201,15 +201,7 @@ class CanBackend(Backend):
             raise BackendConfigError(f"option 'angle_sensor_id' = {o.angle_sensor_id} (0x{o.angle_sensor_id:x}) "
                                      f"collides with a frame id of the configured {self.ID_WHAT}s")
         if self._bus is None:
-            kwargs: dict[str, Any] = {"interface": o.interface, "channel": o.channel}
-            if o.interface not in ("virtual", "udp_multicast"):
-                kwargs["bitrate"] = o.bitrate
-            try:
-                self._bus = can.Bus(**kwargs)
-            except (can.CanError, OSError, ValueError, ImportError, NotImplementedError) as exc:
-                detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-                raise CommunicationError(f"cannot open CAN bus interface '{o.interface}' channel '{o.channel}': "
-                                         f"{detail}") from None
+            self._bus = open_bus(o.interface, o.channel, o.bitrate)
         self._started_s = self._clock()
         self._poll(self._started_s)
 

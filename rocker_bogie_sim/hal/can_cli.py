@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-DEFAULT_CHANNEL = {"udp_multicast": "239.74.163.2", "virtual": "rocker_bogie_can"}
+from .can_bus import DEFAULT_CHANNEL
 
 
 def _ids(text: str) -> list[int]:
@@ -42,7 +42,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--protocol", required=True, choices=("vesc", "odrive"), help="controller family to emulate")
     p.add_argument("--interface", default="udp_multicast",
                    help="python-can interface: udp_multicast (across processes), virtual, socketcan, ...")
-    p.add_argument("--channel", help="bus channel (udp_multicast: 239.74.163.2; virtual: rocker_bogie_can)")
+    p.add_argument("--channel", help=f"bus channel ({'; '.join(f'{i}: {c}' for i, c in DEFAULT_CHANNEL.items())})")
     p.add_argument("--bitrate", type=int, default=500000, help="bit/s for real interfaces (500000)")
     p.add_argument("--ids", type=_ids, default=[1, 2, 3], metavar="A,B,C",
                    help="controller ids, front, middle, rear (3, or 6 with the other side); default 1,2,3")

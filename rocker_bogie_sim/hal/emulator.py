@@ -52,13 +52,12 @@ from ..physics.params import RoverParams
 from ..physics.plant import SimPlant
 from ..physics.terrain import Terrain, parse_terrain
 from . import can_angle, can_odrive, can_vesc
-from .can_cli import DEFAULT_CHANNEL
+from .can_bus import CAN_ERR_BUSOFF, default_channel, open_bus
 from .can_frames import FrameError
 
 PROTOCOLS = ("vesc", "odrive")
 FAULT_KINDS = ("silent", "no_heartbeat", "drop", "delay", "error", "undervoltage", "bus_off")
 WHEELS = ("front", "middle", "rear")
-CAN_ERR_BUSOFF = 0x40
 
 
 class EmulatorError(ValueError):
@@ -490,17 +489,6 @@ class CanEmulator:
 
 
 # --------------------------------------------------------------------- command line
-def _open_bus(interface: str, channel: str, bitrate: int) -> can.BusABC:
-    kwargs: dict[str, Any] = {"interface": interface, "channel": channel}
-    if interface not in ("virtual", "udp_multicast"):
-        kwargs["bitrate"] = bitrate
-    try:
-        return can.Bus(**kwargs)
-    except (can.CanError, OSError, ValueError, ImportError, NotImplementedError) as exc:
-        raise EmulatorError(f"cannot open CAN bus interface '{interface}' channel '{channel}': "
-                            f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
-
-
 def _stdin_lines(out: queue.Queue[str | None]) -> None:
     for line in sys.stdin:
         out.put(line.strip())
@@ -541,12 +529,12 @@ def run_cli(args: Any) -> int:
 
     try:
         params = load_params(args.config)
-        channel = args.channel or DEFAULT_CHANNEL.get(args.interface, "can0")
+        channel = args.channel or default_channel(args.interface)
         faults = sorted(args.fault)
         for _, kind, _, _ in faults:
             if kind != "clear" and kind not in FAULT_KINDS:
                 raise EmulatorError(f"--fault kind '{kind}' is unknown; use {', '.join(FAULT_KINDS)} or clear")
-        bus = _open_bus(args.interface, channel, args.bitrate)
+        bus = open_bus(args.interface, channel, args.bitrate)
     except (RockerBogieError, EmulatorError) as exc:
         print(f"rocker-bogie can-emulator: error: {exc}", file=sys.stderr)
         return 2
