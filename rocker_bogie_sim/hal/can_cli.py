@@ -68,6 +68,6 @@ def add_command(sub: Any) -> None:
 
 
 def _cmd(args: argparse.Namespace) -> int:
-    from .emulator import run_cli
+    from .emulator.run import run_cli
 
     return run_cli(args)

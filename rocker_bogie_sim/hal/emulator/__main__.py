@@ -1,0 +1,21 @@
+"""``python -m rocker_bogie_sim.hal.emulator``: the same as ``rocker-bogie can-emulator``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from ..can_cli import add_arguments
+from .run import run_cli
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m rocker_bogie_sim.hal.emulator",
+                                     description="Emulate the rover's CAN motor controllers (see can-emulator).")
+    add_arguments(parser)
+    return run_cli(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
