@@ -1,4 +1,4 @@
-"""Layers: the physics core imports no ROS and no CAN; rclpy lives only in rocker_bogie_sim.ros."""
+"""Layers: the physics core imports no ROS and no CAN; rclpy lives only in rocker_bogie_sim.ros; no import cycle."""
 
 from __future__ import annotations
 
@@ -68,3 +68,62 @@ def test_analyze_and_simulate_bag_load_no_ros():
             "print(bad); sys.exit(1 if bad else 0)")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=60)
     assert p.returncode == 0, p.stdout + p.stderr
+
+
+
+def _module(path: Path) -> str:
+    parts = path.relative_to(REPO).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+MODULES = {_module(p): p for p in PACKAGE.rglob("*.py")}
+
+
+def package_imports(name: str) -> set[str]:
+    """The package's modules that module ``name`` imports, lazy imports included, ``if TYPE_CHECKING:`` not."""
+    path = MODULES[name]
+    tree = ast.parse(path.read_text())
+    typing_only = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            typing_only |= {id(n) for stmt in node.body for n in ast.walk(stmt)}
+    package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+    out = set()
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:  # relative: from the package, one level up per extra dot
+                base = ".".join([*package[:len(package) - node.level + 1], base]).strip(".")
+            targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in MODULES else base for a in node.names]
+        else:
+            continue
+        out.update(t for t in targets if t in MODULES and t != name)
+    return out
+
+
+def test_the_imports_are_resolved():
+    assert package_imports("rocker_bogie_sim.hal.emulator.core") >= {
+        "rocker_bogie_sim.hal.can_bus", "rocker_bogie_sim.hal.can_angle", "rocker_bogie_sim.hal.emulator.vesc",
+        "rocker_bogie_sim.physics.plant"}
+    assert "rocker_bogie_sim.hal.emulator.run" in package_imports("rocker_bogie_sim.hal.can_cli")  # a lazy import
+
+
+def test_the_package_has_no_import_cycle():
+    graph = {name: package_imports(name) for name in MODULES}
+    done: set[str] = set()
+
+    def visit(name: str, path: list[str]) -> None:
+        if name in path:
+            raise AssertionError("import cycle: " + " -> ".join([*path[path.index(name):], name]))
+        if name in done:
+            return
+        for other in sorted(graph[name]):
+            visit(other, [*path, name])
+        done.add(name)
+
+    for name in sorted(graph):
+        visit(name, [])
