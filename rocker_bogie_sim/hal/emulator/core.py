@@ -27,7 +27,7 @@ from .base import IDLE_STATUS, EmulatedController, EmulatorError, PlantWheel
 from .odrive import OdriveController
 from .vesc import VescController
 
-CONTROLLERS: dict[str, type[EmulatedController]] = {"vesc": VescController, "odrive": OdriveController}
+CONTROLLERS: dict[str, type[EmulatedController]] = {cls.PROTOCOL: cls for cls in (VescController, OdriveController)}
 PROTOCOLS = tuple(CONTROLLERS)
 FAULT_KINDS = ("silent", "no_heartbeat", "drop", "delay", "error", "undervoltage", "bus_off")
 WHEELS = ("front", "middle", "rear")
