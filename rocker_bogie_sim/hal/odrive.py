@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import can
 
+from ..physics import motor as motor_law
 from . import can_odrive as fr
 from .can_backend import CanBackend, CanOptions, SendFailed
 from .errors import CommunicationError
@@ -54,14 +55,12 @@ def motor_velocity_setpoint_rev_s(volts: float, motor: MotorParams) -> float:
 
 def vel_gain_nm_per_rev_s(motor: MotorParams) -> float:
     """The ODrive ``controller.config.vel_gain`` (N m per turn/s) that makes its velocity loop the DC motor."""
-    return 2.0 * math.pi * motor.torque_constant_nm_per_a * motor.back_emf_v_s_per_rad / motor.resistance_ohm
+    return 2.0 * math.pi * motor_law.damping_nm_s_per_rad(motor)
 
 
 def motor_torque_for(volts: float, wheel_rad_s: float, motor: MotorParams) -> float:
     """Motor-shaft torque (N m) of the DC-motor law at voltage ``volts`` and wheel speed ``wheel_rad_s``."""
-    w_motor = motor.gear_ratio * wheel_rad_s
-    current_a = (volts - motor.back_emf_v_s_per_rad * w_motor) / motor.resistance_ohm
-    return motor.torque_constant_nm_per_a * current_a
+    return motor_law.shaft_torque_nm(volts, motor.gear_ratio * wheel_rad_s, motor)
 
 
 class OdriveBackend(CanBackend):

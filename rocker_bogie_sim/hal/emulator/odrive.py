@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Any, ClassVar
 
+from ...physics import motor
 from .. import can_odrive
 from .base import EmulatedController, PlantWheel
 
@@ -100,19 +101,16 @@ class OdriveController(EmulatedController):
         """The motor torque an armed axis makes (N m at the motor shaft)."""
         if self.control_mode == can_odrive.CONTROL_MODE_TORQUE:
             return self.torque_nm
-        m = self.params.motor
-        vel_gain = m.torque_constant_nm_per_a * m.back_emf_v_s_per_rad / m.resistance_ohm  # N m per rad/s
+        vel_gain = motor.damping_nm_s_per_rad(self.params.motor)  # N m per rad/s
         return vel_gain * (2.0 * math.pi * self.vel_setpoint_rev_s - w_motor_rad_s) + self.torque_ff_nm
 
     def motor_voltage(self, wheel_rad_s: float, v_bus: float) -> float:
         m = self.params.motor
         w_motor = m.gear_ratio * wheel_rad_s
-        emf = m.back_emf_v_s_per_rad * w_motor
         if not self.armed():
-            v = emf  # open windings: no current
+            v = motor.voltage_v(0.0, w_motor, m)  # open windings: no current
         else:
-            i = self.motor_torque_nm(w_motor) / m.torque_constant_nm_per_a
-            v = m.resistance_ohm * i + emf
+            v = motor.voltage_v(self.motor_torque_nm(w_motor) / m.torque_constant_nm_per_a, w_motor, m)
         return max(-v_bus, min(v_bus, v))
 
     def feedback(self, kind: str, w: PlantWheel, v_bus: float) -> tuple[int, bytes]:
