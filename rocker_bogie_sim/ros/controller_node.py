@@ -5,6 +5,14 @@ the back-EMF feedforward k_e n omega* plus a PI correction on the measured wheel
 ``joint_states``, clamped to ``voltage_limit`` with the integrator frozen while the output
 saturates (anti-windup). The planar model drives straight: a command with a non-zero
 angular.z is rejected with a warning. After ``cmd_timeout_s`` without cmd_vel the target is 0.
+
+Bad input never reaches the output (the rules are in ``wheel_control``): a non-finite cmd_vel
+is rejected (the last valid one stays, and times out); a joint_states with a non-finite wheel
+position or velocity is rejected and every wheel is held at 0 V until a valid one arrives, as
+when no valid joint_states came for ``joint_states_timeout_s``. Rejections are counted, warned
+about at most every 2 s and reported on /diagnostics (1 Hz). The loop runs on the steady clock
+(``use_sim_time`` does not stop it); the integrators and timeouts count at most five control
+periods per tick, so a pause of the process does not wind them up.
 """
 
 from __future__ import annotations
@@ -18,9 +26,13 @@ from . import ensure_ament_environment
 
 ensure_ament_environment()
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from geometry_msgs.msg import Twist, TwistStamped  # noqa: E402
-from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult  # noqa: E402
+from rclpy.clock import Clock, ClockType  # noqa: E402
+from rclpy.exceptions import ParameterException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rocker_bogie_msgs.msg import WheelVoltages  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -29,88 +41,136 @@ from ..errors import RockerBogieError  # noqa: E402
 from ..physics.params import load_params  # noqa: E402
 from ..physics.plant import WHEEL_ORDER  # noqa: E402
 from .spin import run_node  # noqa: E402
+from .wheel_control import SpeedController  # noqa: E402
 
 WHEEL_JOINTS = tuple(f"wheel_{w}" for w in WHEEL_ORDER)
+TUNABLE = ("kp", "ki", "voltage_limit", "cmd_timeout_s", "joint_states_timeout_s")
+"""Parameters that may change while the node runs (each a finite number >= 0)."""
 
 
-class WheelPI:
-    """PI speed loop with back-EMF feedforward and clamping anti-windup (volts from rad/s)."""
-
-    def __init__(self, kp: float, ki: float, feedforward_v_per_rad_s: float, limit_v: float) -> None:
-        self.kp, self.ki, self.kff, self.limit = kp, ki, feedforward_v_per_rad_s, limit_v
-        self.integral = 0.0
-
-    def update(self, target: float, measured: float, dt: float) -> float:
-        error = target - measured
-        unclamped = self.kff * target + self.kp * error + self.ki * (self.integral + error * dt)
-        out = max(-self.limit, min(self.limit, unclamped))
-        if out == unclamped or (unclamped > self.limit and error < 0) or (unclamped < -self.limit and error > 0):
-            self.integral += error * dt  # integrate only when it does not push further into saturation
-        return out
+def number_problem(name: str, value: Any) -> str | None:
+    """Why a numeric controller parameter is refused (one line), or None."""
+    if isinstance(value, bool) or not isinstance(value, float | int) or not math.isfinite(value) or value < 0.0 \
+            or (name in ("rate_hz", "joint_states_timeout_s") and not value > 0.0):
+        need = "> 0" if name in ("rate_hz", "joint_states_timeout_s") else ">= 0"
+        return f"parameter '{name}' = {value!r} must be a finite number {need}"
+    return None
 
 
 class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("controller")
-        self.declare_parameter("rover_config", "", ParameterDescriptor(description="rover YAML ('' = installed)",
-                                                                     read_only=True))
-        self.declare_parameter("rate_hz", 100.0, ParameterDescriptor(description="control rate (Hz)", read_only=True))
-        self.declare_parameter("kp", 2.0, ParameterDescriptor(description="proportional gain (V per rad/s)"))
-        self.declare_parameter("ki", 20.0, ParameterDescriptor(description="integral gain (V per rad)"))
-        self.declare_parameter("voltage_limit", 12.0, ParameterDescriptor(description="output clamp (V)"))
-        self.declare_parameter("cmd_timeout_s", 0.5, ParameterDescriptor(description="0 target after this (s)"))
-        self.declare_parameter("stamped", False, ParameterDescriptor(description="cmd_vel is TwistStamped",
-                                                                     read_only=True))
-        g = {n: self.get_parameter(n).value for n in ("rover_config", "rate_hz", "kp", "ki", "voltage_limit",
-                                                      "cmd_timeout_s", "stamped")}
-        for name in ("rate_hz", "kp", "ki", "voltage_limit", "cmd_timeout_s"):
-            v = g[name]
-            if not isinstance(v, float) or not math.isfinite(v) or v < 0.0 or (name == "rate_hz" and not v > 0.0):
-                raise RockerBogieError(f"parameter '{name}' = {v!r} must be a finite number >= 0")
+        declared = {
+            "rover_config": ("", ParameterDescriptor(description="rover YAML ('' = installed)", read_only=True)),
+            "rate_hz": (100.0, ParameterDescriptor(description="control rate (Hz)", read_only=True)),
+            "kp": (2.0, ParameterDescriptor(description="proportional gain (V per rad/s)")),
+            "ki": (20.0, ParameterDescriptor(description="integral gain (V per rad)")),
+            "voltage_limit": (12.0, ParameterDescriptor(description="output clamp (V)")),
+            "cmd_timeout_s": (0.5, ParameterDescriptor(description="0 target after this (s)")),
+            "joint_states_timeout_s": (0.5, ParameterDescriptor(description="0 V when no valid joint_states "
+                                                                            "came for this long (s)")),
+            "stamped": (False, ParameterDescriptor(description="cmd_vel is TwistStamped", read_only=True)),
+        }
+        g: dict[str, Any] = {}
+        for name, (default, descriptor) in declared.items():
+            try:
+                g[name] = self.declare_parameter(name, default, descriptor).value
+            except ParameterException as exc:
+                text = str(exc.args[0]) if exc.args else str(exc)
+                raise RockerBogieError(f"parameter '{name}': {text.removesuffix(f': {name}')}") from None
+        for name in ("rate_hz", *TUNABLE):
+            problem = number_problem(name, g[name])
+            if problem is not None:
+                raise RockerBogieError(problem)
+            g[name] = float(g[name])
         params = load_params(g["rover_config"] or None)
         m = params.motor
-        self.radius = params.wheel_radius_m
-        kff = m.back_emf_v_s_per_rad * m.gear_ratio
-        self.loops = [WheelPI(g["kp"], g["ki"], kff, g["voltage_limit"]) for _ in WHEEL_ORDER]
+        self.ctl = SpeedController(g["kp"], g["ki"], m.back_emf_v_s_per_rad * m.gear_ratio, g["voltage_limit"],
+                                   params.wheel_radius_m, len(WHEEL_ORDER), 1.0 / g["rate_hz"],
+                                   g["cmd_timeout_s"], g["joint_states_timeout_s"])
         self.cfg = g
-        self.target_v = 0.0
-        self.last_cmd = -math.inf
-        self.omega: list[float] | None = None
-        self.rejected = 0
+        self._reported_hold: str | None = None
+        self._reported_counts = (0, 0)
         msg_type: Any = TwistStamped if g["stamped"] else Twist
         self.create_subscription(msg_type, "cmd_vel", self._on_cmd, 10)
         self.create_subscription(JointState, "joint_states", self._on_joints, 10)
         self.pub = self.create_publisher(WheelVoltages, "wheel_voltages",
                                          QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
-        self.dt = 1.0 / g["rate_hz"]
-        self.create_timer(self.dt, self._tick)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics",
+                                              QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0 / g["rate_hz"], self._tick, clock=steady)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+
+    # ----------------------------------------------------------------- inputs
+    def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        for p in changes:
+            problem = number_problem(p.name, p.value) if p.name in TUNABLE else None
+            if problem is not None:
+                return SetParametersResult(successful=False, reason=problem)
+        for p in changes:
+            if p.name not in TUNABLE:
+                continue
+            value = float(p.value)
+            self.cfg[p.name] = value
+            for loop in self.ctl.loops:
+                loop.kp, loop.ki, loop.limit = self.cfg["kp"], self.cfg["ki"], self.cfg["voltage_limit"]
+            self.ctl.cmd_timeout_s = self.cfg["cmd_timeout_s"]
+            self.ctl.measurement_timeout_s = self.cfg["joint_states_timeout_s"]
+        return SetParametersResult(successful=True)
 
     def _on_cmd(self, msg: Any) -> None:
-        twist = msg.twist if self.cfg["stamped"] else msg
-        v, wz = float(twist.linear.x), float(twist.angular.z)
-        if not (math.isfinite(v) and math.isfinite(wz)) or wz != 0.0:
-            self.rejected += 1
-            why = "not finite" if not (math.isfinite(v) and math.isfinite(wz)) else \
-                f"angular.z = {wz:g}: the planar rover drives straight only"
-            self.get_logger().warning(f"rejected cmd_vel ({self.rejected} so far): {why}", throttle_duration_sec=2.0)
-            return
-        self.target_v = v
-        self.last_cmd = time.monotonic()
+        t = msg.twist if self.cfg["stamped"] else msg
+        problem = self.ctl.command((float(t.linear.x), float(t.linear.y), float(t.linear.z)),
+                                   (float(t.angular.x), float(t.angular.y), float(t.angular.z)), time.monotonic())
+        if problem is not None:
+            self.get_logger().warning(f"rejected cmd_vel ({self.ctl.cmd_rejected} so far): {problem}",
+                                      throttle_duration_sec=2.0)
 
     def _on_joints(self, msg: JointState) -> None:
-        names = list(msg.name)
-        try:
-            self.omega = [float(msg.velocity[names.index(j)]) for j in WHEEL_JOINTS]
-        except (ValueError, IndexError):
-            self.get_logger().warning("joint_states without the wheel joints", throttle_duration_sec=5.0)
+        problem = self.ctl.measure(list(msg.name), list(msg.position), list(msg.velocity), WHEEL_JOINTS,
+                                   time.monotonic())
+        if problem is not None:
+            self.get_logger().warning(f"rejected joint_states ({self.ctl.measurements_rejected} so far): {problem}; "
+                                      f"wheels at 0 V until a valid one", throttle_duration_sec=2.0)
 
+    # ----------------------------------------------------------------- loop
     def _tick(self) -> None:
-        if self.omega is None:
+        volts = self.ctl.tick(time.monotonic())
+        if volts is None:
             return
-        v = self.target_v if time.monotonic() - self.last_cmd <= self.cfg["cmd_timeout_s"] else 0.0
-        target = v / self.radius
-        volts = [loop.update(target, w, self.dt) for loop, w in zip(self.loops, self.omega, strict=True)]
+        hold = self.ctl.holding()
+        if hold != self._reported_hold:
+            self._reported_hold = hold
+            if hold is not None and self.ctl.measurement_valid:  # rejections have their own warning
+                self.get_logger().warning(f"{hold}: wheels at 0 V")
+            elif hold is None:
+                self.get_logger().info("valid joint_states again: wheel loops running")
         self.pub.publish(WheelVoltages(names=list(WHEEL_ORDER), volts=volts))
+
+    def _publish_diagnostics(self) -> None:
+        ctl = self.ctl
+        hold = ctl.holding()
+        counts = (ctl.measurements_rejected, ctl.cmd_rejected)
+        new_js, new_cmd = (n - n0 for n, n0 in zip(counts, self._reported_counts, strict=True))
+        self._reported_counts = counts
+        if hold is not None:
+            level, message = DiagnosticStatus.WARN, f"wheels at 0 V: {hold}"
+        elif ctl.speeds is None:
+            level, message = DiagnosticStatus.WARN, "waiting for joint_states"
+        elif new_js or new_cmd:
+            level, message = DiagnosticStatus.WARN, f"rejected {new_js} joint_states, {new_cmd} cmd_vel in 1 s"
+        else:
+            level, message = DiagnosticStatus.OK, "running"
+        values = {"joint_states_rejected": str(ctl.measurements_rejected), "cmd_vel_rejected": str(ctl.cmd_rejected),
+                  "held_ticks": str(ctl.held_ticks), "target_m_s": f"{ctl.target_m_s:.4f}"}
+        diag = DiagnosticArray()
+        diag.header.stamp = self.get_clock().now().to_msg()
+        diag.status.append(DiagnosticStatus(level=level, name="controller", hardware_id="controller",
+                                            message=message,
+                                            values=[KeyValue(key=k, value=v) for k, v in values.items()]))
+        self.pub_diag.publish(diag)
 
     def stop(self) -> None:
         self.pub.publish(WheelVoltages(names=list(WHEEL_ORDER), volts=[0.0] * len(WHEEL_ORDER)))
