@@ -23,6 +23,8 @@ activated at start; on shutdown it is deactivated (zero commands) and then close
 Stamps: with the sim backend and ``real_time_factor`` 1 they are the wall-clock start time plus
 the simulated time; otherwise the simulated time itself, and /clock is published for
 ``use_sim_time`` users. With a hardware backend they are the wall-clock time of the tick.
+The plant is the clock: ``use_sim_time`` true is refused, and ``real_time_factor`` is fixed at
+start (changing it would move the stamps off the clock they were started on).
 """
 
 from __future__ import annotations
@@ -87,6 +89,11 @@ CAN_OPTIONS = ("interface", "channel", "bitrate", "ids", "feedback_timeout_s", "
 """The ``can.*`` parameters, passed by these names as the options of every hardware backend."""
 
 
+SIM_TIME_REFUSED = ("the plant is the clock (its timer runs on the wall clock; with real_time_factor != 1 it "
+                    "publishes /clock for the other nodes)")
+FIXED_WHILE_RUNNING = ("physics_rate_hz", "publish_rate_hz", "x_rear_m", "real_time_factor")
+
+
 class PlantConfigError(RockerBogieError):
     """A parameter of the plant node is invalid."""
 
@@ -120,7 +127,8 @@ PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
     "backend": ("sim", ParameterDescriptor(description="sim (bond-graph plant) | vesc | odrive | a backend of the "
                                                        "rocker_bogie_sim.backends entry points",
                                            type=ParameterType.PARAMETER_STRING, read_only=True)),
-    "real_time_factor": (1.0, _float_range(0.01, 100.0, "simulated s per wall s; != 1 publishes /clock")),
+    "real_time_factor": (1.0, _float_range(0.01, 100.0, "simulated s per wall s, fixed at start; != 1 publishes "
+                                                         "/clock")),
     "command_queue_depth": (1, ParameterDescriptor(description="wheel_voltages subscription depth (reliable)",
                                                    type=ParameterType.PARAMETER_INTEGER, read_only=True)),
     # Hardware backends only (passed to them as options without the "can." prefix).
@@ -211,6 +219,8 @@ class PlantNode(Node):
         self._cfg = {name: self.get_parameter(name).value for name in PARAMETERS}
         self._cfg["can.ids"] = list(self._cfg["can.ids"])
         self._stopped = False
+        if self.get_parameter("use_sim_time").value is True:
+            raise PlantConfigError(f"parameter 'use_sim_time' = true: {SIM_TIME_REFUSED}")
         self._check_startup()
         self.params: RoverParams = load_params(self._cfg["rover_config"] or None)
         self.backend: Backend = self._start_backend()
@@ -319,17 +329,16 @@ class PlantNode(Node):
 
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         for p in changes:
-            if p.name in ("physics_rate_hz", "publish_rate_hz", "x_rear_m"):
+            if p.name in FIXED_WHILE_RUNNING:
                 return SetParametersResult(successful=False, reason=f"'{p.name}' is fixed while the plant runs")
-            if p.name == "real_time_factor" and not self.simulated:
-                return SetParametersResult(successful=False, reason="'real_time_factor' is 1 for a hardware backend")
+            if p.name == "use_sim_time" and p.value is True:
+                return SetParametersResult(successful=False, reason=f"'use_sim_time' stays false: {SIM_TIME_REFUSED}")
             problem = range_problem(p.name, p.value) if p.name in _RANGE_CHECKED else None
             if problem is not None:
                 return SetParametersResult(successful=False, reason=problem)
         for p in changes:
-            self._cfg[p.name] = p.value
-            if p.name == "real_time_factor":
-                self._sync(time.monotonic())
+            if p.name in self._cfg:
+                self._cfg[p.name] = p.value
         return SetParametersResult(successful=True)
 
     # ----------------------------------------------------------------- inputs

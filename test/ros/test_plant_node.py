@@ -190,3 +190,58 @@ def test_invalid_parameters_are_refused(param, match):
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode != 0
     assert match in out, out
+
+
+def run_refused(*args: str) -> tuple[int, list[str]]:
+    """Run the plant with ``args`` until it exits: (status, stderr lines)."""
+    proc = subprocess.run([str(PLANT), *args], capture_output=True, text=True, timeout=60)
+    return proc.returncode, proc.stderr.splitlines()
+
+
+def test_use_sim_time_at_start_is_refused_in_one_line():
+    # The issue's example: `-p use_sim_time:=true` published nothing (the timer waited for /clock).
+    code, err = run_refused("--ros-args", "-p", "use_sim_time:=true")
+    assert code == 2
+    assert err == ["plant: error: parameter 'use_sim_time' = true: the plant is the clock (its timer runs on the "
+                   "wall clock; with real_time_factor != 1 it publishes /clock for the other nodes)"], err
+
+
+def set_parameter(h: Harness, name: str, value: Any) -> Any:
+    """Set one parameter of the running plant through its service; returns the SetParametersResult."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    client = h.node.create_client(SetParameters, "/plant/set_parameters")
+    assert client.wait_for_service(timeout_sec=10.0)
+    future = client.call_async(SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]))
+    assert h.spin_until(future.done, 10.0)
+    h.node.destroy_client(client)
+    return future.result().results[0]
+
+
+def test_clock_parameters_at_run_time_are_refused_and_the_plant_keeps_running():
+    # The issue's examples: use_sim_time true at run time froze the timer with 9.5 V applied;
+    # real_time_factor 1 -> 50 -> 1 left the stamps 147 s ahead of the wall clock.
+    proc = start_plant()
+    h = Harness()
+    try:
+        assert h.spin_until(lambda: len(h.odom) > 0, 30.0), "the plant published no odometry"
+        result = set_parameter(h, "use_sim_time", True)
+        assert not result.successful
+        assert result.reason.startswith("'use_sim_time' stays false: the plant is the clock"), result.reason
+        for rtf in (50.0, 1.0):
+            result = set_parameter(h, "real_time_factor", rtf)
+            assert not result.successful
+            assert result.reason == "'real_time_factor' is fixed while the plant runs"
+        assert set_parameter(h, "use_sim_time", False).successful
+        # Still ticking: commands drive the rover and the watchdog stops it.
+        n = len(h.odom)
+        h.spin_until(lambda: h.odom[-1].twist.twist.linear.x > 0.1, 10.0, every=lambda: h.send([9.5] * 3))
+        assert len(h.odom) > n and h.odom[-1].twist.twist.linear.x > 0.1
+        assert h.spin_until(lambda: bool(h.status) and h.status[-1].watchdog_active, 5.0)
+        stamp = h.odom[-1].header.stamp
+        assert abs(stamp.sec + stamp.nanosec * 1e-9 - time.time()) < 2.0  # wall-clock stamps at factor 1
+    finally:
+        h.close()
+        proc.terminate()
+        proc.wait(timeout=15)
