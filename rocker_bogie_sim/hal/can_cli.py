@@ -13,9 +13,43 @@ bus_off; WHEEL: front, middle, rear, all or an id), ``clear``, ``status`` (one J
 from __future__ import annotations
 
 import argparse
-from typing import Any
+import math
+from collections.abc import Callable
+from typing import Any, NoReturn
 
 DEFAULT_CHANNEL = {"udp_multicast": "239.74.163.2", "virtual": "rocker_bogie_can"}
+RANGES: dict[str, tuple[float, float]] = {
+    "--bitrate": (10000, 1000000),
+    "--feedback-rate-hz": (1.0, 1000.0),
+    "--heartbeat-rate-hz": (0.1, 1000.0),
+    "--x-rear": (-1000.0, 1000.0),
+    "--duration": (0.001, 1e9),
+    "--angle-sensor-id": (-1, 0x7FF),
+}
+"""The range of every numeric option (the emulator's loop runs at 1 kHz)."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose errors are one line (no usage), status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _number(option: str, kind: type = float) -> Callable[[str], Any]:
+    lo, hi = RANGES[option]
+
+    def parse(text: str) -> Any:
+        try:
+            value = int(text, 0) if kind is int else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not {'an integer' if kind is int else 'a number'}: {text!r}") from None
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range [{lo:g}, {hi:g}]")
+        return value
+
+    parse.__name__ = option
+    return parse
 
 
 def _ids(text: str) -> list[int]:
@@ -32,6 +66,8 @@ def _fault(text: str) -> tuple[float, str, str, float | None]:
         kind = parts[1]
         wheel = parts[2] if len(parts) > 2 and parts[2] else "all"
         value = float(parts[3]) if len(parts) > 3 else None
+        if not math.isfinite(t) or t < 0.0 or (value is not None and not math.isfinite(value)):
+            raise ValueError(text)
     except (IndexError, ValueError):
         raise argparse.ArgumentTypeError(f"--fault {text!r}: use T:KIND[:WHEEL[:VALUE]], "
                                          "e.g. 5:silent:middle or 3:undervoltage:all:9") from None
@@ -43,17 +79,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--interface", default="udp_multicast",
                    help="python-can interface: udp_multicast (across processes), virtual, socketcan, ...")
     p.add_argument("--channel", help="bus channel (udp_multicast: 239.74.163.2; virtual: rocker_bogie_can)")
-    p.add_argument("--bitrate", type=int, default=500000, help="bit/s for real interfaces (500000)")
+    p.add_argument("--bitrate", type=_number("--bitrate", int), default=500000,
+                   help="bit/s for real interfaces (500000)")
     p.add_argument("--ids", type=_ids, default=[1, 2, 3], metavar="A,B,C",
                    help="controller ids, front, middle, rear (3, or 6 with the other side); default 1,2,3")
-    p.add_argument("--angle-sensor-id", type=lambda s: int(s, 0), default=-1, metavar="ID",
+    p.add_argument("--angle-sensor-id", type=_number("--angle-sensor-id", int), default=-1, metavar="ID",
                    help="also emulate the suspension angle sensor on this 11-bit id (-1: none)")
-    p.add_argument("--feedback-rate-hz", type=float, default=100.0, help="cyclic feedback rate (100)")
-    p.add_argument("--heartbeat-rate-hz", type=float, default=10.0, help="ODrive heartbeat rate (10, the firmware's)")
+    p.add_argument("--feedback-rate-hz", type=_number("--feedback-rate-hz"), default=100.0,
+                   help="cyclic feedback rate (100)")
+    p.add_argument("--heartbeat-rate-hz", type=_number("--heartbeat-rate-hz"), default=10.0,
+                   help="ODrive heartbeat rate (10, the firmware's)")
     p.add_argument("--terrain", default="flat", metavar="SPEC", help="terrain spec, as for simulate (flat)")
-    p.add_argument("--x-rear", type=float, default=0.0, metavar="X", help="rear wheel start x (m)")
+    p.add_argument("--x-rear", type=_number("--x-rear"), default=0.0, metavar="X", help="rear wheel start x (m)")
     p.add_argument("--config", metavar="FILE", help="rover YAML (default: the packaged config/rover.yaml)")
-    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: run until quit)")
+    p.add_argument("--duration", type=_number("--duration"), metavar="S",
+                   help="stop after S seconds (default: run until quit)")
     p.add_argument("--fault", type=_fault, action="append", default=[], metavar="T:KIND[:WHEEL[:VALUE]]",
                    help="inject a fault at T s (KIND clear ends them all); repeatable")
     p.add_argument("--seed", type=int, default=0, help="seed of the frame-drop fault (0)")

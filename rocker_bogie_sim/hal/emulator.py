@@ -605,12 +605,10 @@ def run_cli(args: Any) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    import argparse
+    from .can_cli import OneLineParser, add_arguments
 
-    from .can_cli import add_arguments
-
-    parser = argparse.ArgumentParser(prog="python -m rocker_bogie_sim.hal.emulator",
-                                     description="Emulate the rover's CAN motor controllers (see can-emulator).")
+    parser = OneLineParser(prog="python -m rocker_bogie_sim.hal.emulator",
+                           description="Emulate the rover's CAN motor controllers (see can-emulator).")
     add_arguments(parser)
     return run_cli(parser.parse_args(argv))
 

@@ -44,15 +44,28 @@ from .spin import run_node  # noqa: E402
 from .wheel_control import SpeedController  # noqa: E402
 
 WHEEL_JOINTS = tuple(f"wheel_{w}" for w in WHEEL_ORDER)
+PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
+    "rover_config": ("", ParameterDescriptor(description="rover YAML ('' = installed)", read_only=True)),
+    "rate_hz": (100.0, ParameterDescriptor(description="control rate (Hz)", read_only=True)),
+    "kp": (2.0, ParameterDescriptor(description="proportional gain (V per rad/s)")),
+    "ki": (20.0, ParameterDescriptor(description="integral gain (V per rad)")),
+    "voltage_limit": (12.0, ParameterDescriptor(description="output clamp (V)")),
+    "cmd_timeout_s": (0.5, ParameterDescriptor(description="0 target after this (s)")),
+    "joint_states_timeout_s": (0.5, ParameterDescriptor(description="0 V when no valid joint_states "
+                                                                    "came for this long (s)")),
+    "stamped": (False, ParameterDescriptor(description="cmd_vel is TwistStamped", read_only=True)),
+}
+MAX_RATE_HZ = 10000.0
 TUNABLE = ("kp", "ki", "voltage_limit", "cmd_timeout_s", "joint_states_timeout_s")
 """Parameters that may change while the node runs (each a finite number >= 0)."""
 
 
 def number_problem(name: str, value: Any) -> str | None:
     """Why a numeric controller parameter is refused (one line), or None."""
+    positive = name in ("rate_hz", "joint_states_timeout_s")
     if isinstance(value, bool) or not isinstance(value, float | int) or not math.isfinite(value) or value < 0.0 \
-            or (name in ("rate_hz", "joint_states_timeout_s") and not value > 0.0):
-        need = "> 0" if name in ("rate_hz", "joint_states_timeout_s") else ">= 0"
+            or (positive and not value > 0.0) or (name == "rate_hz" and value > MAX_RATE_HZ):
+        need = f"in (0, {MAX_RATE_HZ:g}]" if name == "rate_hz" else "> 0" if positive else ">= 0"
         return f"parameter '{name}' = {value!r} must be a finite number {need}"
     return None
 
@@ -60,19 +73,8 @@ def number_problem(name: str, value: Any) -> str | None:
 class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("controller")
-        declared = {
-            "rover_config": ("", ParameterDescriptor(description="rover YAML ('' = installed)", read_only=True)),
-            "rate_hz": (100.0, ParameterDescriptor(description="control rate (Hz)", read_only=True)),
-            "kp": (2.0, ParameterDescriptor(description="proportional gain (V per rad/s)")),
-            "ki": (20.0, ParameterDescriptor(description="integral gain (V per rad)")),
-            "voltage_limit": (12.0, ParameterDescriptor(description="output clamp (V)")),
-            "cmd_timeout_s": (0.5, ParameterDescriptor(description="0 target after this (s)")),
-            "joint_states_timeout_s": (0.5, ParameterDescriptor(description="0 V when no valid joint_states "
-                                                                            "came for this long (s)")),
-            "stamped": (False, ParameterDescriptor(description="cmd_vel is TwistStamped", read_only=True)),
-        }
         g: dict[str, Any] = {}
-        for name, (default, descriptor) in declared.items():
+        for name, (default, descriptor) in PARAMETERS.items():
             try:
                 g[name] = self.declare_parameter(name, default, descriptor).value
             except ParameterException as exc:
@@ -176,8 +178,15 @@ class ControllerNode(Node):
         self.pub.publish(WheelVoltages(names=list(WHEEL_ORDER), volts=[0.0] * len(WHEEL_ORDER)))
 
 
+def usage() -> str:
+    """The --help text: what the node does and its parameters."""
+    lines = [f"  {name} ({default!r}{', fixed' if d.read_only else ''}): {d.description}"
+             for name, (default, d) in PARAMETERS.items()]
+    return (__doc__ or "").split("\n\n")[0] + "\n\nparameters (--ros-args -p NAME:=VALUE):\n" + "\n".join(lines)
+
+
 def main(args: list[str] | None = None) -> int:
-    return run_node(ControllerNode, "controller", args)
+    return run_node(ControllerNode, "controller", args, usage())
 
 
 if __name__ == "__main__":

@@ -49,7 +49,11 @@ from rcl_interfaces.msg import (  # noqa: E402
     ParameterType,
     SetParametersResult,
 )
-from rclpy.exceptions import InvalidParameterValueException, ParameterException  # noqa: E402
+from rclpy.exceptions import (  # noqa: E402
+    InvalidParameterValueException,
+    ParameterException,
+    ParameterUninitializedException,
+)
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -216,7 +220,13 @@ class PlantNode(Node):
                 self.declare_parameter(name, default, descriptor)
             except ParameterException as exc:
                 raise PlantConfigError(declare_problem(name, exc)) from None
-        self._cfg = {name: self.get_parameter(name).value for name in PARAMETERS}
+        self._cfg = {}
+        for name, (default, _) in PARAMETERS.items():
+            try:
+                self._cfg[name] = self.get_parameter(name).value
+            except ParameterUninitializedException:  # `-p NAME:=[]`: an empty list has no type
+                raise PlantConfigError(f"parameter '{name}' = []: an empty list has no type; give a value like "
+                                       f"{default!r}") from None
         self._cfg["can.ids"] = list(self._cfg["can.ids"])
         self._stopped = False
         if self.get_parameter("use_sim_time").value is True:
@@ -647,8 +657,15 @@ class PlantNode(Node):
                 backend.close()
 
 
+def usage() -> str:
+    """The --help text: what the node does and its parameters."""
+    lines = [f"  {name} ({default!r}{', fixed' if d.read_only else ''}): {d.description}"
+             for name, (default, d) in PARAMETERS.items()]
+    return (__doc__ or "").split("\n\n")[0] + "\n\nparameters (--ros-args -p NAME:=VALUE):\n" + "\n".join(lines)
+
+
 def main(args: list[str] | None = None) -> int:
-    return run_node(PlantNode, "plant", args)
+    return run_node(PlantNode, "plant", args, usage())
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import queue
 import signal
 import sys
@@ -36,14 +37,16 @@ from . import ensure_ament_environment
 
 ensure_ament_environment()
 
+from rclpy.exceptions import NameValidationException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.utilities import remove_ros_args  # noqa: E402
+from rclpy.validate_topic_name import validate_topic_name  # noqa: E402
 
 from ..bag.convert import Converter  # noqa: E402
 from ..bag.types import PLANT_TOPICS, default_typestore, ensure_type  # noqa: E402
 from ..bag.writer import STORAGES, BagWriteError, BagWriter  # noqa: E402
 from ..errors import RockerBogieError  # noqa: E402
+from .spin import STARTUP_ERRORS, OneLineParser, init, startup_problem, without_ros_args  # noqa: E402
 
 _STOP = object()
 DISCOVERY_PERIOD_S = 0.5
@@ -63,8 +66,8 @@ def message_class(msgtype: str) -> Any:
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    ap = argparse.ArgumentParser(prog="recorder", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = OneLineParser(prog="recorder", description=__doc__.split("\n\n")[0],
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("-o", "--output", metavar="DIR", help="bag folder (default: rosbag2_<date-time>)")
     ap.add_argument("-s", "--storage", choices=STORAGES, default="mcap", help="storage (default: mcap)")
     ap.add_argument("--topics", nargs="+", metavar="TOPIC",
@@ -91,8 +94,15 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         ap.error("--flush-interval must be 0.01 ... 3600 s")
     for opt in ("split_size", "split_duration"):
         v = getattr(args, opt)
-        if v is not None and not v > 0:
+        if v is not None and not 0 < v < math.inf:
             ap.error(f"--{opt.replace('_', '-')} must be positive")
+    if not 1 <= args.depth <= 1000000:
+        ap.error(f"--depth {args.depth}: must be 1 ... 1000000")
+    for topic in args.topics or []:
+        try:
+            validate_topic_name(topic)
+        except NameValidationException as exc:
+            ap.error(f"--topics {topic!r}: {startup_problem(exc)}")
     return args
 
 
@@ -269,14 +279,18 @@ def main(args: list[str] | None = None) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     argv = list(sys.argv if args is None else args)
-    opts = parse_args(remove_ros_args(argv)[1:])
+    try:
+        opts = parse_args(without_ros_args("recorder", argv))
+    except SystemExit as exc:
+        return int(exc.code or 0)
     stop = threading.Event()
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    if not init("recorder", argv, signal_handler_options=SignalHandlerOptions.NO):
+        return 2
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         node = RecorderNode(opts)
-    except (RockerBogieError, ValueError) as exc:
-        print(f"recorder: error: {exc}", file=sys.stderr)
+    except STARTUP_ERRORS as exc:
+        print(f"recorder: error: {startup_problem(exc)}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
     executor = make_executor(opts.executor)

@@ -20,21 +20,52 @@ from . import ensure_ament_environment
 
 ensure_ament_environment()
 
+import math  # noqa: E402
+
 import rclpy  # noqa: E402
 from geometry_msgs.msg import Twist  # noqa: E402
 from rclpy.executors import ExternalShutdownException  # noqa: E402
+
+from .spin import STARTUP_ERRORS, init, node_arguments, startup_problem  # noqa: E402
 
 MOVES = {"i": 1.0, ",": -1.0, "k": 0.0, " ": 0.0}
 SPEED = {"q": 1.1, "z": 0.9}
 TURNS = set("jluom.")
 HELP = __doc__.split("\n\n")[1] if __doc__ else ""
+LIMITS = {"speed": (0.0, 10.0), "key_timeout_s": (0.01, 60.0)}
+"""Ranges of the parameters (m/s, s)."""
+
+
+def parameter(node: rclpy.node.Node, name: str, default: float) -> float:
+    """A parameter of the teleop, a finite number in its range (else ValueError, one line)."""
+    value = node.declare_parameter(name, default).value
+    lo, hi = LIMITS[name]
+    if isinstance(value, bool) or not isinstance(value, float | int) or not math.isfinite(value) \
+            or not lo <= value <= hi:
+        raise ValueError(f"parameter '{name}' = {value!r} must be a number in [{lo:g}, {hi:g}]")
+    return float(value)
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = rclpy.create_node("teleop")
-    speed = float(node.declare_parameter("speed", 0.16).value)
-    key_timeout = float(node.declare_parameter("key_timeout_s", 0.6).value)
+    argv = list(sys.argv if args is None else args)
+    doc = (__doc__ or "") + "\nparameters (--ros-args -p NAME:=VALUE): speed (0.16 m/s), key_timeout_s (0.6 s)"
+    try:
+        node_arguments("teleop", doc, argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    if not init("teleop", argv):
+        return 2
+    node = None
+    try:
+        node = rclpy.create_node("teleop")
+        speed = parameter(node, "speed", 0.16)
+        key_timeout = parameter(node, "key_timeout_s", 0.6)
+    except STARTUP_ERRORS as exc:
+        print(f"teleop: error: {startup_problem(exc)}", file=sys.stderr)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        return 2
     pub = node.create_publisher(Twist, "cmd_vel", 10)
     fd = sys.stdin.fileno()
     old = termios.tcgetattr(fd) if sys.stdin.isatty() else None

@@ -115,6 +115,7 @@ def test_a_nan_wheel_speed_never_reaches_the_output():
 
     ctrl = start_controller()
     c = ControllerHarness()
+    out = ""
     try:
         assert c.spin_until(lambda: len(c.volts) > 5, 30.0), "the controller published nothing"
         for bad in ([math.nan, 0.0, 0.0], [math.nan] * 3, [0.0, math.inf, 0.0]):
@@ -139,7 +140,7 @@ def test_a_nan_wheel_speed_never_reaches_the_output():
         assert ctrl.poll() is None, "the controller died"
     finally:
         c.h.close()
-    out = interrupt(ctrl, 15)
+        out = interrupt(ctrl, 15)
     assert "rejected joint_states (1 so far): velocity of 'wheel_front' = nan is not finite" in out, out
     warnings = out.count("rejected joint_states (")
     assert 0 < warnings < c.diag_value("joint_states_rejected") / 5, out  # rate-limited, not one per message
