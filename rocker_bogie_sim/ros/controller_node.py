@@ -8,7 +8,7 @@ angular.z is rejected with a warning. After ``cmd_timeout_s`` without cmd_vel th
 
 Bad input never reaches the output (the rules are in ``wheel_control``): a non-finite cmd_vel
 is rejected (the last valid one stays, and times out); a joint_states with a non-finite wheel
-position or velocity is rejected and every wheel is held at 0 V until a valid one arrives, as
+velocity is rejected and every wheel is held at 0 V until a valid one arrives, as
 when no valid joint_states came for ``joint_states_timeout_s``. Rejections are counted, warned
 about at most every 2 s and reported on /diagnostics (1 Hz). The loop runs on the steady clock
 (``use_sim_time`` does not stop it); the integrators and timeouts count at most five control
@@ -131,8 +131,7 @@ class ControllerNode(Node):
                                       throttle_duration_sec=2.0)
 
     def _on_joints(self, msg: JointState) -> None:
-        problem = self.ctl.measure(list(msg.name), list(msg.position), list(msg.velocity), WHEEL_JOINTS,
-                                   time.monotonic())
+        problem = self.ctl.measure(list(msg.name), list(msg.velocity), WHEEL_JOINTS, time.monotonic())
         if problem is not None:
             self.get_logger().warning(f"rejected joint_states ({self.ctl.measurements_rejected} so far): {problem}; "
                                       f"wheels at 0 V until a valid one", throttle_duration_sec=2.0)

@@ -4,11 +4,13 @@
 
 * a ``cmd_vel`` with any non-finite component, or a non-zero angular.z, is rejected and the
   last valid command stays (it times out after ``cmd_timeout_s`` like any other);
-* a ``joint_states`` whose wheel joints have a non-finite position or velocity is rejected
-  whole, and so is one without the wheel joints. From a rejected measurement until the next
-  valid one every wheel is held at 0 V with the integrators frozen; the same when the last
-  valid measurement is older than ``measurement_timeout_s`` (the plant stopped, or this
-  process was paused). A non-finite number never reaches the output;
+* a ``joint_states`` whose wheel joints have a non-finite velocity is rejected whole, and so is
+  one without the wheel joints. Positions are not used (the plant publishes NaN for a wheel
+  position its motor controller has not reported, e.g. a VESC without STATUS_5 frames).
+  From a rejected measurement until the next valid one every wheel is held at 0 V with the
+  integrators frozen; the same when the last valid measurement is older than
+  ``measurement_timeout_s`` (the plant stopped publishing). A non-finite number never reaches
+  the output;
 * the integrators, and the timeouts, run on the controller's own clock, which advances at most
   ``MAX_DT_PERIODS`` control periods from one event to the next: a pause of the process
   (SIGSTOP, a swap storm) neither winds the integrators up nor times the command out under
@@ -51,13 +53,9 @@ def twist_problem(linear: Sequence[float], angular: Sequence[float]) -> str | No
     return None
 
 
-def wheel_speeds(names: Sequence[str], position: Sequence[float], velocity: Sequence[float],
+def wheel_speeds(names: Sequence[str], velocity: Sequence[float],
                  joints: Sequence[str]) -> tuple[list[float] | None, str | None]:
-    """The velocities (rad/s) of ``joints`` from a joint_states message, or (None, why it is rejected).
-
-    The position array may be empty (JointState allows it); where present, the joints' positions
-    must be finite too.
-    """
+    """The velocities (rad/s) of ``joints`` from a joint_states message, or (None, why it is rejected)."""
     names = list(names)
     speeds = []
     for joint in joints:
@@ -69,8 +67,6 @@ def wheel_speeds(names: Sequence[str], position: Sequence[float], velocity: Sequ
         v = float(velocity[k])
         if not math.isfinite(v):
             return None, f"velocity of '{joint}' = {v} is not finite"
-        if k < len(position) and not math.isfinite(float(position[k])):
-            return None, f"position of '{joint}' = {float(position[k])} is not finite"
         speeds.append(v)
     return speeds, None
 
@@ -124,11 +120,11 @@ class SpeedController:
         self.last_cmd_s = t
         return None
 
-    def measure(self, names: Sequence[str], position: Sequence[float], velocity: Sequence[float],
-                joints: Sequence[str], now_s: float) -> str | None:
+    def measure(self, names: Sequence[str], velocity: Sequence[float], joints: Sequence[str],
+                now_s: float) -> str | None:
         """Take a joint_states; returns why it was rejected, or None."""
         t = self._advance(now_s)
-        speeds, problem = wheel_speeds(names, position, velocity, joints)
+        speeds, problem = wheel_speeds(names, velocity, joints)
         if speeds is None:
             self.measurements_rejected += 1
             self.measurement_valid = False

@@ -23,9 +23,8 @@ def controller(kp: float = 2.0, ki: float = 20.0) -> SpeedController:
     return SpeedController(kp, ki, KFF, 12.0, 0.1, 3, PERIOD_S, cmd_timeout_s=0.5, measurement_timeout_s=0.5)
 
 
-def measure(c: SpeedController, speeds: list[float], t_s: float, positions: list[float] | None = None) -> str | None:
-    pos = [0.0] * 5 if positions is None else positions
-    return c.measure(NAMES, pos, [0.0, 0.0, *speeds], JOINTS, t_s)
+def measure(c: SpeedController, speeds: list[float], t_s: float) -> str | None:
+    return c.measure(NAMES, [0.0, 0.0, *speeds], JOINTS, t_s)
 
 
 def test_the_module_loads_no_rclpy():
@@ -36,18 +35,18 @@ def test_the_module_loads_no_rclpy():
     assert p.returncode == 0, p.stdout + p.stderr
 
 
-@pytest.mark.parametrize(("speeds", "positions", "why"), [
-    ([NAN, 0.0, 0.0], None, "velocity of 'wheel_front' = nan is not finite"),
-    ([NAN, NAN, NAN], None, "velocity of 'wheel_front' = nan is not finite"),
-    ([0.0, -INF, 0.0], None, "velocity of 'wheel_middle' = -inf is not finite"),
-    ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, INF], "position of 'wheel_rear' = inf is not finite"),
+@pytest.mark.parametrize(("speeds", "why"), [
+    ([NAN, 0.0, 0.0], "velocity of 'wheel_front' = nan is not finite"),
+    ([NAN, NAN, NAN], "velocity of 'wheel_front' = nan is not finite"),
+    ([0.0, -INF, 0.0], "velocity of 'wheel_middle' = -inf is not finite"),
+    ([0.0, 0.0, INF], "velocity of 'wheel_rear' = inf is not finite"),
 ])
-def test_a_non_finite_measurement_holds_every_wheel_at_zero_volts(speeds, positions, why):
+def test_a_non_finite_measurement_holds_every_wheel_at_zero_volts(speeds, why):
     # The issue's example: no cmd_vel, a NaN wheel speed gave [12.0, 0.0, 0.0].
     c = controller()
     assert measure(c, [0.0, 0.0, 0.0], 0.0) is None
     assert c.tick(0.0) == [0.0, 0.0, 0.0]
-    assert measure(c, speeds, 0.005, positions) == why
+    assert measure(c, speeds, 0.005) == why
     for k in range(1, 50):
         assert c.tick(k * PERIOD_S) == [0.0, 0.0, 0.0]
     assert c.measurements_rejected == 1
@@ -104,10 +103,12 @@ def test_a_rejected_cmd_vel_keeps_the_last_valid_target(linear, angular, why):
 
 
 def test_joint_states_without_the_wheel_joints_are_rejected():
-    assert wheel_speeds(["rocker"], [0.0], [0.0], JOINTS) == (None, "no joint 'wheel_front' in name")
-    assert wheel_speeds(list(JOINTS), [], [1.0, 2.0], JOINTS) == \
+    assert wheel_speeds(["rocker"], [0.0], JOINTS) == (None, "no joint 'wheel_front' in name")
+    assert wheel_speeds(list(JOINTS), [1.0, 2.0], JOINTS) == \
         (None, "no velocity for 'wheel_rear' (2 velocities for 3 names)")
-    assert wheel_speeds(list(JOINTS), [], [1.0, 2.0, 3.0], JOINTS) == ([1.0, 2.0, 3.0], None)
+    assert wheel_speeds(list(JOINTS), [1.0, 2.0, 3.0], JOINTS) == ([1.0, 2.0, 3.0], None)
+    # Unknown rocker and bogie rates (nan, from a hardware backend) are not the wheels'.
+    assert wheel_speeds(NAMES, [NAN, NAN, 1.0, 2.0, 3.0], JOINTS) == ([1.0, 2.0, 3.0], None)
 
 
 def test_a_pause_integrates_at_most_max_dt_periods():
