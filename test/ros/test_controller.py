@@ -13,7 +13,7 @@ import pytest
 from rocker_bogie_sim.ros.spin import interrupt
 
 from ..conftest import VENV
-from .test_plant_node import Harness, start_plant
+from .test_plant_node import Harness, set_parameter, start_plant
 
 CONTROLLER = VENV / "lib" / "rocker_bogie_sim" / "controller"
 pytestmark = [pytest.mark.dds, pytest.mark.skipif(not CONTROLLER.exists(), reason="run `make setup` first")]
@@ -137,6 +137,13 @@ def test_a_nan_wheel_speed_never_reaches_the_output():
         assert c.spin_until(lambda: len(c.volts) >= n + 20, 10.0)
         assert c.volts[n:] == [[0.0, 0.0, 0.0]] * (len(c.volts) - n)
         assert all(math.isfinite(v) for volts in c.volts for v in volts)
+        # A gain or limit that is not finite is refused at run time too.
+        for name in ("kp", "voltage_limit"):
+            result = set_parameter(c.h, name, math.nan, node="controller")
+            assert not result.successful and result.reason == f"parameter '{name}' = nan must be a finite number >= 0"
+        assert set_parameter(c.h, "voltage_limit", 1.0, node="controller").successful
+        c.wheel_speed = [1.0, 1.0, 1.0]
+        assert c.spin_until(lambda: c.volts[-1] == [1.0, 1.0, 1.0], 10.0), c.volts[-1]  # the new limit applies
         assert ctrl.poll() is None, "the controller died"
     finally:
         c.h.close()

@@ -206,12 +206,12 @@ def test_use_sim_time_at_start_is_refused_in_one_line():
                    "wall clock; with real_time_factor != 1 it publishes /clock for the other nodes)"], err
 
 
-def set_parameter(h: Harness, name: str, value: Any) -> Any:
-    """Set one parameter of the running plant through its service; returns the SetParametersResult."""
+def set_parameter(h: Harness, name: str, value: Any, node: str = "plant") -> Any:
+    """Set one parameter of a running node through its service; returns the SetParametersResult."""
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
 
-    client = h.node.create_client(SetParameters, "/plant/set_parameters")
+    client = h.node.create_client(SetParameters, f"/{node}/set_parameters")
     assert client.wait_for_service(timeout_sec=10.0)
     future = client.call_async(SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]))
     assert h.spin_until(future.done, 10.0)
