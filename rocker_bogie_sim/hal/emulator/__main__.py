@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Sequence
 
-from ..can_cli import add_arguments
+from ..can_cli import OneLineParser, add_arguments
 from .run import run_cli
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m rocker_bogie_sim.hal.emulator",
-                                     description="Emulate the rover's CAN motor controllers (see can-emulator).")
+    parser = OneLineParser(prog="python -m rocker_bogie_sim.hal.emulator",
+                           description="Emulate the rover's CAN motor controllers (see can-emulator).")
     add_arguments(parser)
     return run_cli(parser.parse_args(argv))
 
