@@ -118,6 +118,8 @@ def _profile(terrain: Terrain, x0: float, x1: float, n: int = 600) -> tuple[np.n
     Vertices keep their polyline order at equal x, so vertical faces (steps up or down, ditch
     walls) are drawn in the right direction.
     """
+    lo, hi = terrain.extent()
+    x0, x1 = min(max(x0, lo), hi), max(min(x1, float(np.nextafter(hi, lo))), lo)  # the terrain ends there
     verts = np.asarray(terrain.vertices, dtype=float)
     inside = verts[(verts[:, 0] >= x0) & (verts[:, 0] <= x1)]
     grid = np.linspace(x0, x1, n)

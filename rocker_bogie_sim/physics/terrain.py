@@ -56,6 +56,7 @@ class Terrain:
     spec: str = "profile"
     _p0: np.ndarray = field(init=False, repr=False, compare=False)
     _p1: np.ndarray = field(init=False, repr=False, compare=False)
+    _slope: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         v = np.asarray(self.vertices, dtype=float)
@@ -87,6 +88,8 @@ class Terrain:
         object.__setattr__(self, "vertices", v)
         object.__setattr__(self, "_p0", ext[:-1].copy())
         object.__setattr__(self, "_p1", ext[1:].copy())
+        d = np.diff(ext, axis=0)
+        object.__setattr__(self, "_slope", np.divide(d[:, 1], d[:, 0], out=np.zeros(len(d)), where=d[:, 0] > 0.0))
 
     # ----------------------------------------------------------------- profile
     def _segment_at(self, x: float) -> int:
@@ -104,6 +107,12 @@ class Terrain:
         p0, p1 = self._p0[i], self._p1[i]
         s = (x - p0[0]) / (p1[0] - p0[0])
         return float(p0[1] + s * (p1[1] - p0[1]))
+
+    def heights(self, x: np.ndarray) -> np.ndarray:
+        """:meth:`height` of an array of x (m), vectorised; beyond the ends, the end rays' lines."""
+        x0 = self._p0[:, 0]
+        i = np.clip(np.searchsorted(x0, x, side="right") - 1, 0, len(x0) - 1)
+        return self._p0[i, 1] + (x - x0[i]) * self._slope[i]
 
     def slope_angle(self, x: float) -> float:
         """Ground slope angle at x (rad, counter-clockwise from +X)."""
@@ -193,6 +202,10 @@ class Terrain:
         if best == -math.inf:
             raise TerrainError(f"x = {x} m is outside the terrain's extent")
         return best
+
+    def extent(self) -> tuple[float, float]:
+        """x of the terrain's two ends (m): the ends of its rays, ``_RAY_M`` beyond the first and last vertex."""
+        return float(self._p0[0, 0]), float(self._p1[-1, 0])
 
     def x_range(self) -> tuple[float, float]:
         """x of the first and last vertex (m): where the profile has features."""

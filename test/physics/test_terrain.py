@@ -167,3 +167,19 @@ def test_terrain_rejects_bad_vertices():
         Terrain(np.zeros((1, 2)))
     with pytest.raises(TerrainError, match="finite"):
         Terrain(np.array([[0.0, 0.0], [1.0, np.nan]]))
+
+
+@pytest.mark.parametrize("terrain", [flat(), slope(-60.0, 1.0), step(-2.0, 1.0), step(0.1, 1.0), ditch(0.1, 0.4, 1.0)],
+                         ids=["flat", "slope-60", "drop", "step", "ditch"])
+def test_heights_is_height_vectorised_and_the_extent_is_the_ends_of_the_rays(terrain):
+    lo, hi = terrain.extent()
+    v = terrain.vertices
+    first = (v[1] - v[0]) / np.hypot(*(v[1] - v[0]))
+    last = (v[-1] - v[-2]) / np.hypot(*(v[-1] - v[-2]))
+    assert lo == pytest.approx(v[0, 0] - 1e4 * first[0]) and hi == pytest.approx(v[-1, 0] + 1e4 * last[0])
+    xs = np.concatenate([np.linspace(lo, np.nextafter(hi, lo), 5001), v[:, 0], v[:, 0] - 1e-9, v[:, 0] + 1e-9])
+    got = terrain.heights(xs.reshape(-1, 3))
+    assert got.shape == (len(xs) // 3, 3)
+    assert np.allclose(got.ravel(), [terrain.height(float(x)) for x in xs], rtol=0.0, atol=1e-9)
+    with pytest.raises(TerrainError, match="outside the terrain"):
+        terrain.height(hi)
