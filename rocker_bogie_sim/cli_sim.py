@@ -181,7 +181,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
           + (", animation.gif" if args.gif else "") + (f", bag/ ({args.storage})" if args.bag else ""))
     if res.error:
         print(f"rocker-bogie simulate: error: {res.error} (results up to then are in {out})", file=sys.stderr)
-        return 1
+        return 2
     return 0
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -81,3 +82,74 @@ def test_graph_dot_has_every_element_and_causal_strokes(tmp_path: Path):
                  "Se_weight", "0_beta"):
         assert f'"{name}"' in text, name
     assert text.count("tee") >= 100  # every bond carries a causal stroke
+
+
+def stopped_run(tmp_path: Path, *args: str) -> tuple[str, dict, dict[str, list[float]]]:
+    """A simulate run that must stop early: exit 2 with one line on stderr naming the time, the
+    error in summary.json, the trajectory up to the stop and every plot written."""
+    out = tmp_path / "out"
+    p = run("simulate", *args, "--out", str(out))
+    assert p.returncode == 2, p.stdout + p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rocker-bogie simulate: error: "), p.stderr
+    assert "Traceback" not in p.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["error"] and summary["error"] in lines[0]
+    with (out / "trajectory.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    cols = {name: [float(r[k]) for r in rows[1:]] for k, name in enumerate(rows[0])}
+    t_stop = float(re.search(r"at t = ([0-9.]+) s", summary["error"]).group(1))  # type: ignore[union-attr]
+    assert t_stop == pytest.approx(cols["t"][-1], abs=1e-3) == pytest.approx(summary["duration_s"], abs=1e-3)
+    for png in ("trajectories.png", "velocity.png", "forces.png"):
+        assert (out / png).read_bytes()[:4] == b"\x89PNG", png
+    return summary["error"], summary, cols
+
+
+def test_a_2_m_drop_flips_the_rover_and_stops_the_run(tmp_path: Path):
+    error, _, cols = stopped_run(tmp_path, "--terrain", "step:height=-2,start=1")
+    assert "physically impossible" in error and "the rover flipped: its pitch rho = " in error
+    assert abs(cols["rho"][-1]) > math.pi / 2 and max(map(abs, cols["rho"][:-1])) <= math.pi / 2
+
+
+def test_a_60_degree_slope_rears_the_rover_over_and_stops_the_run(tmp_path: Path):
+    error, _, cols = stopped_run(tmp_path, "--terrain", "slope:angle=60", "--duration", "12")
+    assert "the rover flipped" in error and cols["rho"][-1] > math.pi / 2
+    assert min(y - max(0.0, math.tan(math.radians(60)) * (x - 1.0)) for x, y in zip(cols["x_G"], cols["y_G"],
+                                                                                   strict=True)) > 0.1
+
+
+@pytest.mark.parametrize("duration", ["60", "120"])
+def test_down_a_60_degree_slope_the_run_stops_before_any_runaway(tmp_path: Path, duration: str):
+    error, summary, cols = stopped_run(tmp_path, "--terrain", "slope:angle=-60", "--duration", duration)
+    assert "physically impossible" in error and "flipped" in error
+    assert summary["duration_s"] < 10.0 and abs(summary["distance_m"]) < 5.0
+    assert max(map(abs, cols["v_G"])) < 5.0  # m/s: no 72 m/s slide, no 852 m/s after the terrain's end
+
+
+def test_the_end_of_the_terrain_is_an_event_and_stops_the_run(tmp_path: Path):
+    csv_path = tmp_path / "short.csv"
+    csv_path.write_text("x,y\n-10000,0\n-9999,0\n")  # the last ray ends at x = 1 m
+    error, summary, cols = stopped_run(tmp_path, "--terrain", f"profile:{csv_path}")
+    assert error.startswith("the front wheel reached the end of the terrain at t = ")
+    assert "the terrain ends at x = 1 m" in error
+    assert summary["events"][-1] == {"time": summary["duration_s"], "wheel": "front",
+                                     "what": "reaches the end of the terrain"}
+    assert cols["x_A"][-1] >= 0.9 > cols["x_A"][-2]
+
+
+def test_a_wheel_beyond_its_motors_rating_stops_the_run(tmp_path: Path):
+    error, _, cols = stopped_run(tmp_path, "flat", "--voltage", "40")
+    assert "beyond its motor's rated maximum of 6.25 rad/s (1.5 x the no-load speed at the 24 V supply)" in error
+    assert max(abs(cols[f"omega_{w}"][-1]) for w in "ABC") > 6.25
+
+
+def test_a_body_driven_into_the_ground_stops_the_run(tmp_path: Path):
+    """A rover whose body hangs 3 cm above the ground (G 7 cm below the axles) drives its CoM
+    into the step's face."""
+    text = (REPO / "config" / "rover.yaml").read_text()
+    low = text.replace("body_com_G: [0.344, 0.220]", "body_com_G: [0.344, -0.07]")
+    assert low != text
+    config = tmp_path / "low.yaml"
+    config.write_text(low)
+    error, _, _ = stopped_run(tmp_path, "step", "--config", str(config))
+    assert re.search(r"physically impossible at t = [0-9.]+ s: the body's CoM G is [0-9.]+ mm inside the ground", error)

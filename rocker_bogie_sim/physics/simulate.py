@@ -23,6 +23,7 @@ from scipy.integrate import solve_ivp
 from ..errors import RockerBogieError
 from .bondgraph.native import METHODS as NATIVE_METHODS
 from .bondgraph.native import geometry_dependencies, jacobian_structure
+from .guards import CHECK_INTERVAL_S, Guard
 from .params import WHEELS, RoverParams
 from .rover_model import RoverModel, build_model, initial_state
 from .settle import settle
@@ -226,7 +227,10 @@ def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float]
     backend, else LSODA. ``x0``: the start state (default: :func:`start_state` at
     ``x_rear_m``). ``max_step_s``: the longest step either method takes (a guard against
     stepping over a short contact; most of a steady run's steps are this long). A blow-up
-    stops the run; the samples up to it are kept and the message is in ``error``.
+    stops the run; the samples up to it are kept and the message is in ``error``. So does a
+    physically impossible state or the terrain's end (:mod:`.guards`, checked on the samples
+    after each chunk, or each second with the C integrator); the samples are kept up to and
+    including the first one that fails.
     """
     if not (math.isfinite(duration_s) and 0.0 < duration_s <= 600.0):
         raise RockerBogieError(f"duration {duration_s} s is out of range: use 0 < duration <= 600")
@@ -288,6 +292,8 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
     x = np.array(x0, dtype=float)
     per_chunk = max(1, round(CHUNK_S * sample_hz))
     k, error, fallback, extra_calls = 0, "", 0, 0
+    guard, stop_events, checked = Guard.of(model), [], 0
+    check_every = max(1, round(CHECK_INTERVAL_S * sample_hz))
     while k < n_samp and not error:
         k1 = min(n_samp, k + per_chunk)
         t_end = float(ts[k1])
@@ -322,12 +328,17 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
         elif status != 0:
             error = f"integrator failed at t = {io[2]:.4f} s: step size too small"
         k += n_ok
+        if error or k >= n_samp or k - checked >= check_every:
+            stop = guard.check(ts[checked + 1:k + 1], xs[checked + 1:k + 1], pr[checked + 1:k + 1])
+            if stop is not None:
+                k, error, stop_events = checked + 1 + stop.index, stop.message, stop.events
+            checked = k
         if progress is not None:
             progress(float(ts[k]))
     m = k + 1
     traj, extra = _tables(model, ts[:m], xs[:m].T, pr[:m])
     return RunResult(traj=traj, extra=extra, error=error, rhs_calls=int(stats[2]) + extra_calls,
-                     events=detect_events(traj, extra), fallback_chunks=fallback, method=method,
+                     events=detect_events(traj, extra) + stop_events, fallback_chunks=fallback, method=method,
                      steps=int(stats[0]), rejected=int(stats[1]), jacobians=int(stats[3]))
 
 
@@ -354,6 +365,7 @@ def _run_lsoda(model: RoverModel, volts: Callable[[float], np.ndarray], x0: np.n
     """The run with solve_ivp (LSODA) in chunks, the reference (and the path without a C compiler)."""
     u = np.zeros(len(model.compiled.inputs))
     dx = np.empty(len(model.states))
+    n_pr = len(model.compiled.probes)
     calls = [0]
 
     budget = [0]
@@ -369,8 +381,12 @@ def _run_lsoda(model: RoverModel, volts: Callable[[float], np.ndarray], x0: np.n
     chunk = CHUNK_S
     fallback_chunks = [0]
     ts_all, xs_all = [0.0], [x0]
+    pr_all = [np.empty((1, n_pr))]
+    u[:3] = volts(0.0)
+    model.rhs(0.0, np.ascontiguousarray(x0, dtype=float), u, dx, pr_all[0][0])
     t, x = 0.0, x0
     error = ""
+    guard, stop_events = Guard.of(model), []
     while t < duration_s - 1e-12 and not error:
         t_end = min(duration_s, t + chunk)
         n_out = max(2, round((t_end - t) * sample_hz) + 1)
@@ -388,24 +404,31 @@ def _run_lsoda(model: RoverModel, volts: Callable[[float], np.ndarray], x0: np.n
         if not sol.success or sol.y.shape[1] == 0:
             error = f"integrator failed at t = {t:.4f} s: {sol.message}"
             break
+        n_ok = 0
         for k in range(1, sol.y.shape[1]):
             u[:3] = volts(float(sol.t[k]))
             error = _check(model, float(sol.t[k]), sol.y[:, k], u)
             if error:
                 break
-            ts_all.append(float(sol.t[k]))
-            xs_all.append(sol.y[:, k])
+            n_ok = k
+        pr = np.empty((n_ok, n_pr))
+        for k in range(n_ok):
+            u[:3] = volts(float(sol.t[k + 1]))
+            model.rhs(float(sol.t[k + 1]), np.ascontiguousarray(sol.y[:, k + 1]), u, dx, pr[k])
+        stop = guard.check(sol.t[1:n_ok + 1], sol.y[:, 1:n_ok + 1].T, pr)
+        if stop is not None:
+            n_ok, error, stop_events = stop.index + 1, stop.message, stop.events
+        ts_all.extend(sol.t[1:n_ok + 1].tolist())
+        xs_all.extend(sol.y[:, k] for k in range(1, n_ok + 1))
+        pr_all.append(pr[:n_ok])
         t, x = float(sol.t[-1]), sol.y[:, -1]
         if progress is not None:
             progress(t)
     ts = np.array(ts_all)
-    xs = np.array(xs_all).T
-    us = np.zeros((len(model.compiled.inputs), len(ts)))
-    for k, tk in enumerate(ts):
-        us[:3, k] = volts(float(tk))
-    traj, extra = _record(model, ts, xs, us)
-    return RunResult(traj=traj, extra=extra, error=error, rhs_calls=calls[0], events=detect_events(traj, extra),
-                     fallback_chunks=fallback_chunks[0], method="lsoda")
+    traj, extra = _tables(model, ts, np.array(xs_all).T, np.concatenate(pr_all))
+    return RunResult(traj=traj, extra=extra, error=error, rhs_calls=calls[0],
+                     events=detect_events(traj, extra) + stop_events, fallback_chunks=fallback_chunks[0],
+                     method="lsoda")
 
 
 class _TooStiff(Exception):
