@@ -3,12 +3,13 @@
 The plant touches the ground only with its wheels, has no stop on the body's pitch, and its
 motors are linear machines: a run that drives the body through the ground, flips the rover or
 spins a wheel far beyond its motor's rating is outside the model, however well the integrator
-converges. The offline runners check each chunk's samples with :meth:`Guard.check`
-(vectorised: a few tens of numpy operations per 0.25 s chunk) and stop at the first sample
-that fails one of:
+converges. The offline runners check their samples with :meth:`Guard.check` (vectorised: about
+ten numpy operations per block of samples; LSODA after each 0.25 s chunk, the C integrator
+every :data:`CHECK_INTERVAL_S`) and stop at the first sample that fails one of:
 
-* **below the ground:** a body or link point (the CoM G, the bogie pivot K, the body joint D,
-  a wheel centre) more than :data:`DEPTH_TOLERANCE_M` inside the terrain;
+* **below the ground:** a body or link point (the CoM G, the bogie pivot K, the body joint D)
+  more than :data:`DEPTH_TOLERANCE_M` inside the terrain (a wheel centre in the ground is a
+  wheel sunk by its radius, which the integrators' 5 cm penetration bound stops first);
 * **flipped:** the pitch |rho| past 90 degrees (:data:`FLIP_PITCH_RAD`), or the bogie angle
   beta beyond its stops by more than :data:`BOGIE_STOP_MARGIN_RAD` (the stops hold it within a
   few mrad). The rocker turns with the body here (phi = rho): its configured limits are the
@@ -41,11 +42,10 @@ WHEEL_SPEED_MARGIN = 1.5
 END_EVENT = "reaches the end of the terrain"
 CHECK_INTERVAL_S = 1.0
 """The C integrator's samples are checked once per this much simulated time (and at the end or an
-error): a check costs a few tens of microseconds, about as much as a 0.25 s chunk of a steady run."""
+error): a check costs 20-40 us, a steady 0.25 s chunk's integration 100-400 us."""
 
 _POINTS = ("G", "K", "D")
-"""The points checked against the ground. A wheel centre below the ground is a wheel sunk by more
-than its radius, which the integrator's penetration bound (5 cm) stops first."""
+"""The points checked against the ground."""
 _POINT_NAMES = {"G": "body's CoM G", "K": "bogie pivot K", "D": "body joint D"}
 
 
