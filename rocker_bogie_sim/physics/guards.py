@@ -40,9 +40,10 @@ BOGIE_STOP_MARGIN_RAD = 0.1
 WHEEL_SPEED_MARGIN = 1.5
 """The wheel speed bound: this times the motor's no-load wheel speed at the supply voltage."""
 END_EVENT = "reaches the end of the terrain"
-CHECK_INTERVAL_S = 1.0
+CHECK_INTERVAL_S = 2.0
 """The C integrator's samples are checked once per this much simulated time (and at the end or an
-error): a check costs 20-40 us, a steady 0.25 s chunk's integration 100-400 us."""
+error): a check costs 30-40 us, the integration of 2 s of a steady run (flat) about 1 ms. A run
+that fails goes on for up to this long before it stops; the samples after the failure are dropped."""
 
 _POINTS = ("G", "K", "D")
 """The points checked against the ground."""
@@ -92,38 +93,20 @@ class Guard:
         self.max_wheel_speed_rad_s = max_wheel_speed_rad_s(p)
         self.x_end_m = model.terrain.extent()
         r = p.wheel_radius_m
-        # The columns checked: states x_G, y_G, rho, psi and the wheels' momenta, then probes x, y
-        # of K, D, A, B, C. From them, y = M @ cols.T: the bounded quantities q = rho, beta, the
-        # wheels' momenta and x as +q / half and -q / half (within their bounds when below
-        # 1 +- mid / half: one comparison checks them all), then x and y of G, K, D.
+        # The columns checked (no matrix product: BLAS wakes its threads for it), states x_G, y_G,
+        # rho, psi and the wheels' momenta, probes x, y of K and D and the wheels' x; of them the
+        # bounded quantities q = rho, psi, the wheels' momenta and x, and beta = psi - rho.
         st, pb = c.states.index, c.probes.index
         self._si = np.array([st(n) for n in ("x_G", "y_G", "rho", "psi", *(f"p_I_w{w}" for w in WHEELS))])
-        probes = [f"{q}_{n}" for n in ("K", "D", *WHEELS) for q in ("x", "y")]
-        self._pi = np.array([pb(name) for name in probes])
-        col = {name: k for k, name in enumerate(("x_G", "y_G", "rho", "psi", *(f"p_I_w{w}" for w in WHEELS), *probes))}
-        n_q, n_p = 8, len(_POINTS)
-        quantities = np.zeros((len(col), n_q))
-        quantities[col["rho"], 0] = 1.0
-        quantities[col["psi"], 1], quantities[col["rho"], 1] = 1.0, -1.0
-        for k, w in enumerate(WHEELS):
-            quantities[col[f"p_I_w{w}"], 2 + k] = 1.0
-            quantities[col[f"x_{w}"], 5 + k] = 1.0
+        self._pi = np.array([pb(n) for n in ("x_K", "x_D", "y_K", "y_D", *(f"x_{w}" for w in WHEELS))])
         beta_lo, beta_hi = p.limits.bogie_rad
         p_max = self.max_wheel_speed_rad_s * self._j_eq
-        lo = np.array([-FLIP_PITCH_RAD, beta_lo - BOGIE_STOP_MARGIN_RAD, -p_max, -p_max, -p_max,
-                       *[self.x_end_m[0] + r] * 3])
-        hi = np.array([FLIP_PITCH_RAD, beta_hi + BOGIE_STOP_MARGIN_RAD, p_max, p_max, p_max,
-                       *[self.x_end_m[1] - r] * 3])
+        lo = np.array([-FLIP_PITCH_RAD, -1e300, -p_max, -p_max, -p_max, *[self.x_end_m[0] + r] * 3,
+                       beta_lo - BOGIE_STOP_MARGIN_RAD])
+        hi = np.array([FLIP_PITCH_RAD, 1e300, p_max, p_max, p_max, *[self.x_end_m[1] - r] * 3,
+                       beta_hi + BOGIE_STOP_MARGIN_RAD])
         self._lo, self._hi = lo, hi
-        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        points = np.zeros((len(col), 2 * n_p))
-        for k, name in enumerate(_POINTS):
-            points[col[f"x_{name}"], k] = 1.0
-            points[col[f"y_{name}"], n_p + k] = 1.0
-        self._M = np.ascontiguousarray(np.hstack((quantities / half, -quantities / half, points)).T)
-        self._thr = np.concatenate((1.0 + mid / half, 1.0 - mid / half))[:, None]
-        self._n_q = n_q
-        self._quantities = quantities
+        self._mid, self._half = 0.5 * (lo + hi), 0.5 * (hi - lo)  # psi: unbounded
         # The ground's height less the tolerance, linearly interpolated between the vertices (the
         # ends of the rays included); a vertical face moves by one ulp to the right.
         t = model.terrain
@@ -139,18 +122,17 @@ class Guard:
         (n x probes)) that fails a check, or None."""
         if len(ts) == 0:
             return None
-        cols = np.concatenate((xs[:, self._si], pr[:, self._pi]), axis=1)
-        y = self._M @ cols.T  # one row per quantity: contiguous
-        n_q, n_p = 2 * self._n_q, len(_POINTS)
-        px, py = y[n_q:n_q + n_p], y[n_q + n_p:]
+        a, b = xs[:, self._si], pr[:, self._pi]
+        q = np.concatenate((a[:, 2:], b[:, 4:], (a[:, 3] - a[:, 2])[:, None]), axis=1)
+        px, py = np.concatenate((a[:, :1], b[:, :2]), axis=1), np.concatenate((a[:, 1:2], b[:, 2:4]), axis=1)
         low = py < np.interp(px, self._xv, self._yv)  # a candidate: the vertical depth bounds the depth
-        out = y[:n_q] > self._thr
+        out = np.abs(q - self._mid) > self._half
         if not (out.any() or low.any()):
             return None
-        rows = np.nonzero(out.any(axis=0))[0]
+        rows = np.nonzero(out.any(axis=1))[0]
         first = int(rows[0]) if len(rows) else len(ts)
-        for k, j in zip(*np.nonzero(low[:, :first].T), strict=True):  # in time order
-            point = np.array([px[j, k], py[j, k]])
+        for k, j in zip(*np.nonzero(low[:first]), strict=True):  # in time order
+            point = np.array([px[k, j], py[k, j]])
             depth = -self.terrain.signed_distance(point)
             if depth > DEPTH_TOLERANCE_M:
                 return Stop(int(k), f"physically impossible at t = {ts[k]:.3f} s: the {_POINT_NAMES[_POINTS[j]]} "
@@ -158,19 +140,19 @@ class Guard:
                                     "(only the wheels touch the ground in this model)")
         if first == len(ts):
             return None
-        excess = y[:n_q, first] - self._thr[:, 0]
-        return self._stop(first, float(ts[first]), cols[first] @ self._quantities, int(np.argmax(excess)))
+        excess = np.abs(q[first] - self._mid) - self._half
+        i = int(np.argmax(excess))
+        return self._stop(first, float(ts[first]), q[first], i, bool(q[first, i] < self._mid[i]))
 
-    def _stop(self, k: int, t: float, q: np.ndarray, which: int) -> Stop:
-        """The stop at sample ``k`` (time ``t``): ``q`` holds rho, beta, the wheels' momenta and x;
-        ``which`` is the one most beyond its bounds (+ 8 when below the lower bound)."""
-        i, below = which % self._n_q, which >= self._n_q
+    def _stop(self, k: int, t: float, q: np.ndarray, i: int, below: bool) -> Stop:
+        """The stop at sample ``k`` (time ``t``): ``q`` holds rho, psi, the wheels' momenta and x,
+        and beta; ``q[i]`` is the one most beyond its bounds (``below``: its lower bound)."""
         head = f"physically impossible at t = {t:.3f} s: "
         if i == 0:
             return Stop(k, head + f"the rover flipped: its pitch rho = {q[0]:.2f} rad is past 90 degrees")
-        if i == 1:
+        if i == 8:
             lim = self.params.limits.bogie_rad[0 if below else 1]
-            return Stop(k, head + f"the bogie flipped: beta = {q[1]:.2f} rad is {abs(q[1] - lim):.2f} rad beyond "
+            return Stop(k, head + f"the bogie flipped: beta = {q[8]:.2f} rad is {abs(q[8] - lim):.2f} rad beyond "
                                   f"its stop at {lim:g} rad")
         w = WHEELS[(i - 2) % 3]
         if i < 5:

@@ -229,7 +229,7 @@ def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float]
     stepping over a short contact; most of a steady run's steps are this long). A blow-up
     stops the run; the samples up to it are kept and the message is in ``error``. So does a
     physically impossible state or the terrain's end (:mod:`.guards`, checked on the samples
-    after each chunk, or each second with the C integrator); the samples are kept up to and
+    after each chunk, or every 2 s with the C integrator); the samples are kept up to and
     including the first one that fails.
     """
     if not (math.isfinite(duration_s) and 0.0 < duration_s <= 600.0):
