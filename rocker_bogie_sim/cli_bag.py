@@ -7,8 +7,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .errors import RockerBogieError
-
 
 def add_commands(sub: Any) -> None:
     an = sub.add_parser("analyze", help="plots, CSVs and summary.json of a bag or a simulate folder",
@@ -25,9 +23,12 @@ def add_commands(sub: Any) -> None:
     an.add_argument("--config", metavar="FILE", help="rover YAML (default: the packaged config/rover.yaml)")
     an.set_defaults(func=cmd_analyze)
 
-    ri = sub.add_parser("reindex", help="make a bag a killed recorder left readable by every tool",
-                        description="Rewrite every readable message of a bag whose writer was killed into "
-                                    "whole files and write its metadata.yaml (what was cut off stays lost).")
+    ri = sub.add_parser("reindex", help="make a bag a killed recorder left (or a damaged one) readable by every tool",
+                        description="Rewrite every message that can be read of a bag (a killed writer's, or one "
+                                    "with damaged bytes) into whole files with one metadata.yaml (custom_data "
+                                    "kept). The original files stay beside them as NAME.orig, byte for byte; a "
+                                    "bag that is whole already is left as it is. BAG_DIR is a bag folder or a "
+                                    "run folder holding one bag.")
     ri.add_argument("bag", metavar="BAG_DIR")
     ri.set_defaults(func=cmd_reindex)
 
@@ -98,15 +99,15 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_reindex(args: argparse.Namespace) -> int:
-    from .bag.reader import BagReadError, BagSource, reindex
+    from .bag.repair import reindex
 
-    try:
-        before = BagSource(args.bag)
-        meta = reindex(args.bag)
-    except BagReadError as exc:
-        raise RockerBogieError(str(exc)) from exc
-    info = meta["rosbag2_bagfile_information"]
-    print(f"{args.bag}: {info['message_count']} messages in {len(info['relative_file_paths'])} file(s); "
-          f"metadata.yaml written" + (f" (was: {'; '.join(before.report.problems)})" if before.report.problems
-                                     else ""))
+    res = reindex(args.bag)
+    if not res.rewritten:
+        print(f"{res.folder}: whole already ({res.messages} messages in {res.files} file(s); index and "
+              "metadata.yaml agree with the files): nothing rewritten")
+        return 0
+    print(f"{res.folder}: {res.messages} messages rewritten into {res.files} whole file(s) and metadata.yaml; "
+          f"the originals are kept as {', '.join(k.name for k in res.kept)}")
+    for p in res.problems:
+        print(f"  read: {p}")
     return 0

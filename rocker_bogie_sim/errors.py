@@ -15,3 +15,7 @@ class TerrainError(RockerBogieError, ValueError):
 
 class PoseError(RockerBogieError):
     """No rover pose satisfies the contact and joint-limit constraints."""
+
+
+class PathError(RockerBogieError):
+    """An input or output path is of the wrong kind (a device, a FIFO, a file for a folder) or cannot be written."""

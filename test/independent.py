@@ -93,3 +93,47 @@ def read_bag_dir(path: Path) -> dict[str, list[tuple[int, Any]]]:
         for topic, msgs in part.items():
             out.setdefault(topic, []).extend(msgs)
     return out
+
+
+def scan_mcap(path: Path) -> list[tuple[str, int, bytes]]:
+    """(topic, log time ns, serialized data) of every message mcap's stream reader reads from the start of
+    the file until it finds what it cannot read (no decoding, no index)."""
+    channels: dict[int, str] = {}
+    out: list[tuple[str, int, bytes]] = []
+
+    def handle(rec: Any) -> None:
+        if isinstance(rec, Channel):
+            channels[rec.id] = rec.topic
+        elif isinstance(rec, Message) and rec.channel_id in channels:
+            out.append((channels[rec.channel_id], rec.log_time, bytes(rec.data)))
+
+    with path.open("rb") as fh:
+        try:
+            for rec in StreamReader(fh, skip_magic=False, emit_chunks=True).records:
+                if isinstance(rec, Chunk):
+                    for inner in breakup_chunk(rec):
+                        handle(inner)
+                else:
+                    handle(rec)
+        except Exception:  # whatever stops it, what it read so far is the answer
+            pass
+    return out
+
+
+def sqlite_rows(path: Path, max_id: int) -> list[tuple[str, int, bytes]]:
+    """(topic, timestamp ns, data) of every message row sqlite can still read, looked up by id one by one."""
+    conn = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        conn.execute("PRAGMA writable_schema=ON")  # a file cut short is read only so
+        topics = dict(conn.execute("SELECT id, name FROM topics").fetchall())
+        out = []
+        for i in range(1, max_id + 1):
+            try:
+                row = conn.execute("SELECT topic_id, timestamp, data FROM messages WHERE id = ?", (i,)).fetchone()
+            except sqlite3.DatabaseError:
+                continue
+            if row is not None and isinstance(row[2], bytes):  # not a row whose data pages are gone
+                out.append((topics[row[0]], row[1], row[2]))
+        return out
+    finally:
+        conn.close()

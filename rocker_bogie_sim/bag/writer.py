@@ -170,6 +170,11 @@ class BagWriter:
             st.conn.commit()
 
     @property
+    def file_index(self) -> int:
+        """Index of the file being written (NAME_<index>), -1 before the first."""
+        return self._index
+
+    @property
     def file_count(self) -> int:
         return len(self._files) + (self._writer is not None)
 

@@ -11,7 +11,8 @@ import pytest
 import yaml
 
 from rocker_bogie_sim.bag.convert import Converter, to_plain
-from rocker_bogie_sim.bag.reader import BagReadError, read_bag, reindex
+from rocker_bogie_sim.bag.reader import BagReadError, read_bag
+from rocker_bogie_sim.bag.repair import reindex
 from rocker_bogie_sim.bag.types import make_typestore, source_msg_dir
 from rocker_bogie_sim.bag.writer import BagWriter
 
@@ -158,7 +159,7 @@ def test_garbage_is_a_clear_error(tmp_path):
         read_bag(tmp_path / "nothing")
 
 
-def test_corrupt_bytes_in_the_middle_keep_what_comes_before(tmp_path, store):
+def test_corrupt_bytes_in_the_middle_lose_only_the_records_they_hit(tmp_path, store):
     conv = Converter(store)
     bag = BagWriter(tmp_path / "bag", store=store, flush_interval_s=None)
     bag.add_topic("/joint_states", JS)
@@ -173,8 +174,10 @@ def test_corrupt_bytes_in_the_middle_keep_what_comes_before(tmp_path, store):
     data[mid:mid + 64] = b"\xff" * 64
     f.write_bytes(bytes(data))
     msgs, _, report = read_bag(tmp_path / "bag")
-    assert 300 <= len(msgs["/joint_states"]) <= 600
-    assert not report.complete
+    stamps = [t for t, _ in msgs["/joint_states"]]
+    lost = sorted(set(range(1000)) - set(stamps))
+    assert 1 <= len(lost) <= 2 and stamps == sorted(stamps)  # a record is about 100 bytes: 64 bytes hit two
+    assert not report.complete and any("damaged" in p and "read on after them" in p for p in report.problems)
 
 
 def test_writer_refuses_a_non_empty_folder_and_unknown_storage(tmp_path, store):

@@ -259,7 +259,8 @@ def test_a_signal_leaves_a_readable_bag_losing_at_most_one_message_per_topic(tmp
 
 def test_sigkill_keeps_what_was_flushed(tmp_path, harness):
     from rocker_bogie_sim.bag.convert import to_plain
-    from rocker_bogie_sim.bag.reader import read_bag, reindex
+    from rocker_bogie_sim.bag.reader import read_bag
+    from rocker_bogie_sim.bag.repair import reindex
 
     bag = tmp_path / "bag"
     rec = start_recorder(bag, "--flush-interval", "0.5")
@@ -287,7 +288,7 @@ def test_sigkill_keeps_what_was_flushed(tmp_path, harness):
         # Documented loss: at most the last flush interval (0.5 s) and the queue; 0.5 s more allowed.
         old = [rclpy_plain(m) for t, m in harness.got[topic] if t < t_kill - 1.0]
         assert old[len(got) - len(g):] == b[:len(old) - (len(got) - len(g))], f"{topic}: lost more than 1 s"
-    meta = reindex(bag)  # whole again: rosbags' own reader and the independent one read it to the end
+    meta = reindex(bag).meta  # whole again: rosbags' own reader and the independent one read it to the end
     assert meta["rosbag2_bagfile_information"]["message_count"] == sum(len(v) for v in msgs.values())
     again, _, report = read_bag(bag)
     assert report.complete, report.problems
