@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+BAG_SUFFIXES = (".mcap", ".db3")
+
 
 def add_commands(sub: Any) -> None:
     an = sub.add_parser("analyze", help="plots, CSVs and summary.json of a bag or a simulate folder",
@@ -63,8 +65,12 @@ def default_out(src: Path, run: Any) -> Path:
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     from .analysis.report import analyze
+    from .paths import check_input
     from .physics.params import load_params
 
+    check_input(args.run, "", BAG_SUFFIXES)  # never opens it: a FIFO cannot block
+    if args.compare:
+        check_input(args.compare, "--compare", BAG_SUFFIXES)
     params = load_params(args.config)
     src = Path(args.run)
     run = _load(args.run, params, src.name)

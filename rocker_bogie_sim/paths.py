@@ -35,13 +35,16 @@ def kind(path: str | Path) -> str | None:
 
 
 def check_input(path: str | Path, what: str, suffixes: tuple[str, ...] = ()) -> str:
-    """A folder, or a regular file ending in one of ``suffixes``; returns its kind ('folder' or 'file')."""
+    """A folder, or a regular file ending in one of ``suffixes``; returns its kind ('folder' or 'file').
+    ``what`` names the option ('' for a positional argument)."""
+    name = f"{what} {path}" if what else str(path)
     k = kind(path)
     if k is None:
-        raise PathError(f"{what} {path}: no such file or folder")
+        raise PathError(f"{name}: no such file or folder")
     if k == "folder":
         return k
     if k == "file" and suffixes and Path(path).suffix in suffixes:
         return k
     expected = "a folder" + (f" or a {' or '.join(suffixes)} file" if suffixes else "")
-    raise PathError(f"{what} {path}: a {k}, not {expected}")
+    raise PathError(f"{name}: a {k}, not {expected}")
+

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..bag.reader import BagReadError, ReadReport, read_bag
 from ..errors import RockerBogieError
+from ..paths import check_input
 from ..physics.kinematics import points, pose_from_body
 from ..physics.params import WHEEL_NAMES, WHEELS, RoverParams, load_params
 from ..physics.simulate import COLUMNS
@@ -195,6 +196,7 @@ def load_run(path: str | Path, params: RoverParams | None = None,
     p = Path(path)
     if not p.exists():
         raise RunLoadError(f"{p}: no such file or folder")
+    check_input(p, "", (".mcap", ".db3"))
     if p.is_dir() and (p / "trajectory.csv").is_file() and not any(p.glob("*.mcap")):
         return _load_simulate(p)
     bag = find_bag(p)

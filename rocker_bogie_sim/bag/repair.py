@@ -44,7 +44,7 @@ def bag_folder(path: str | Path) -> Path:
     p = Path(path)
     if kind(p) == "file":
         raise BagReadError(f"{p}: a file, not a bag folder (reindex the folder that holds it: {p.parent})")
-    check_input(p, "bag")
+    check_input(p, "")
     if storage_files(p):
         return p
     subs = sorted(d for d in p.iterdir() if d.is_dir() and ((d / "metadata.yaml").is_file() or storage_files(d)))
