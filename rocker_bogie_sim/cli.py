@@ -114,13 +114,9 @@ def statics_report(params: RoverParams, terrain_spec: str, x_rear_m: float, fx_n
 
 
 def _check_plot_path(path: str) -> None:
-    from pathlib import Path
+    from .paths import check_output_file
 
-    p = Path(path)
-    if p.suffix.lower() not in (".png", ".svg", ".pdf"):
-        raise RockerBogieError(f"--plot {path}: use a .png, .svg or .pdf file name")
-    if not p.parent.exists():
-        raise RockerBogieError(f"--plot {path}: folder '{p.parent}' does not exist")
+    check_output_file(path, "--plot", (".png", ".svg", ".pdf"))
 
 
 def _fmt(value: float | None, spec: str) -> str:
@@ -148,9 +144,9 @@ def _print_statics(rep: dict[str, Any]) -> None:
 
 
 def _cmd_statics(args: argparse.Namespace) -> int:
-    params = load_params(args.config)
     if args.plot is not None:
         _check_plot_path(args.plot)
+    params = load_params(args.config)
     rep = statics_report(params, args.terrain, args.x_rear, args.fx, args.fy, args.moment, plot_path=args.plot)
     if args.json:
         print(json.dumps(rep))

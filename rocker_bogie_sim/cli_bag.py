@@ -65,12 +65,14 @@ def default_out(src: Path, run: Any) -> Path:
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     from .analysis.report import analyze
-    from .paths import check_input
+    from .paths import check_input, check_output_dir
     from .physics.params import load_params
 
     check_input(args.run, "", BAG_SUFFIXES)  # never opens it: a FIFO cannot block
     if args.compare:
         check_input(args.compare, "--compare", BAG_SUFFIXES)
+    if args.out:
+        check_output_dir(args.out, "--out")
     params = load_params(args.config)
     src = Path(args.run)
     run = _load(args.run, params, src.name)
@@ -80,6 +82,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         if run.name == other.name:
             run.name, other.name = str(run.source), str(other.source)
     out = Path(args.out) if args.out else default_out(src, run)
+    if not args.out:
+        check_output_dir(out, "analyze: output folder")
     paths, summ = analyze(run, params, out, other, args.terrain)
     status = 0
     for r in (run, other):

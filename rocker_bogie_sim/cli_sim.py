@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .errors import RockerBogieError
+from .paths import check_output_dir, check_output_file
 from .physics.params import RoverParams, load_params
 from .physics.rover_model import build_graph, build_model
 from .physics.scenario import Scenario, load_scenario, scenario_names
@@ -117,9 +118,12 @@ def write_outputs(out: Path, traj: dict[str, np.ndarray], summary: dict[str, Any
 def cmd_simulate(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    out = Path(args.out)
+    check_output_dir(out, "--out")
+    if args.bag:
+        check_output_dir(out / "bag", "--bag")
     params = _params(args)
     sc = _scenario(args, params)
-    out = Path(args.out)
     model = build_model(params, sc.terrain)
     bar = tqdm(total=round(sc.duration_s, 3), desc=f"simulate {sc.name}", unit="sim s", file=sys.stderr,
                disable=None, bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}]")
@@ -231,18 +235,17 @@ def graph_dot(params: RoverParams) -> str:
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
-    params = load_params(args.config)
     out = Path(args.out)
-    if out.suffix.lower() not in (".dot", ".svg", ".png"):
-        raise RockerBogieError(f"--out {out}: use a .svg, .png or .dot file name")
-    if not out.parent.exists():
-        raise RockerBogieError(f"--out {out}: folder '{out.parent}' does not exist")
+    check_output_file(out, "--out", (".svg", ".png", ".dot"))
+    dot = shutil.which("dot")
+    if out.suffix.lower() != ".dot" and dot is None:
+        check_output_file(out.with_suffix(".dot"), "--out")
+    params = load_params(args.config)
     dot_text = graph_dot(params)
     if out.suffix.lower() == ".dot":
         out.write_text(dot_text)
         print(f"wrote {out}")
         return 0
-    dot = shutil.which("dot")
     if dot is None:
         dot_path = out.with_suffix(".dot")
         dot_path.write_text(dot_text)

@@ -1,7 +1,8 @@
-"""Input paths of the commands, checked before any work starts: one line, exit status 2.
+"""Input and output paths of every command, checked before any work starts: one line, exit status 2.
 
-Real subprocesses on real paths: /dev/null and /dev/zero, a FIFO (the command must not block
-on it: each run has a timeout).
+Real subprocesses on real paths: existing files, /dev/null and /dev/zero, a FIFO (the command must
+not block on it: each run has a timeout), a pseudo file system (/proc, where nothing can be made,
+root included) and a read-only tmpfs mounted in a private mount namespace (`unshare --mount`).
 """
 
 from __future__ import annotations
@@ -66,3 +67,51 @@ def test_analyze_refuses_devices_and_fifos_without_blocking(tmp_path, bag):
         one_line_error(run([str(CLI), "analyze", str(bag), "--compare", target, "--out", str(tmp_path / "an")]),
                        "--compare", target)
     assert sorted(os.listdir(tmp_path)) == ["x.mcap"]  # nothing written
+
+
+# ---------------------------------------------------------------------- F2: output paths
+def test_simulate_output_paths(tmp_path, ro_dir):
+    existing = tmp_path / "file"
+    existing.write_text("mine\n")
+    sim = [str(CLI), "simulate", "flat", "--duration", "0.2"]
+    one_line_error(run([*sim, "--out", str(existing)]), "--out", "a file, not a folder")
+    one_line_error(run([*sim, "--out", "/dev/null"]), "--out", "a character device")
+    one_line_error(run([*sim, "--out", "/proc/rocker-bogie-out"]), "--out", "cannot write")
+    one_line_error(run([*sim, "--out", str(ro_dir / "out")], ro=ro_dir), "--out", "Read-only file system")
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "bag").write_text("not a folder\n")
+    one_line_error(run([*sim, "--out", str(tmp_path / "run"), "--bag"]), "--bag", "a file, not a folder")
+    assert existing.read_text() == "mine\n" and sorted(os.listdir(tmp_path / "run")) == ["bag"]
+
+
+def test_statics_plot_graph_out_and_analyze_out(tmp_path, ro_dir, bag):
+    statics = [str(CLI), "statics", "--terrain", "flat", "--x-rear", "0", "--plot"]
+    one_line_error(run([*statics, str(ro_dir / "pose.png")], ro=ro_dir), "--plot", "Read-only file system")
+    one_line_error(run([*statics, "/proc/pose.png"]), "--plot", "cannot write")
+    (tmp_path / "dir.png").mkdir()
+    one_line_error(run([*statics, str(tmp_path / "dir.png")]), "--plot", "a folder, not a file")
+    one_line_error(run([*statics, str(tmp_path / "none" / "pose.png")]), "--plot", "does not exist")
+    graph = [str(CLI), "graph", "--out"]
+    one_line_error(run([*graph, str(ro_dir / "g.dot")], ro=ro_dir), "--out", "Read-only file system")
+    one_line_error(run([*graph, str(tmp_path / "dir.png")]), "--out", "a folder, not a file")
+    one_line_error(run([*graph, "/proc/g.svg"]), "--out", "cannot write")
+    (tmp_path / "file").write_text("mine\n")
+    one_line_error(run([str(CLI), "analyze", str(bag), "--out", str(tmp_path / "file")]), "--out", "a file")
+    one_line_error(run([str(CLI), "analyze", str(bag), "--out", "/dev/null"]), "--out", "a character device")
+    one_line_error(run([str(CLI), "analyze", str(bag), "--out", str(ro_dir / "an")], ro=ro_dir), "--out",
+                   "Read-only file system")
+    assert (tmp_path / "file").read_text() == "mine\n"
+
+
+@pytest.mark.dds  # the recorder refuses before DDS starts; were it to start, it must be in the namespace
+@pytest.mark.skipif(not RECORDER.exists(), reason="run `make setup` first")
+def test_recorder_output_is_checked_before_it_subscribes(tmp_path, ro_dir):
+    (tmp_path / "file").write_text("mine\n")
+    for target, ro, word in ((tmp_path / "file", None, "a file, not a folder"),
+                             (Path("/proc/rocker-bogie-bag"), None, "cannot write"),
+                             (ro_dir / "bag", ro_dir, "Read-only file system")):
+        p = run([str(RECORDER), "-o", str(target)], ro=ro)
+        assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
+        assert p.stderr.strip().splitlines() == [p.stderr.strip()] and word in p.stderr, p.stderr
+        assert "recording" not in p.stdout
+    assert (tmp_path / "file").read_text() == "mine\n"

@@ -22,7 +22,8 @@ from typing import Any
 
 import yaml
 
-from ..errors import RockerBogieError
+from ..errors import PathError, RockerBogieError
+from ..paths import check_output_dir
 from .types import default_typestore
 
 STORAGES = ("mcap", "sqlite3")
@@ -52,9 +53,13 @@ class BagWriter:
         if split_duration_s is not None and not split_duration_s > 0:
             raise BagWriteError(f"split duration {split_duration_s} s must be positive")
         self.path = Path(path)
-        if self.path.exists() and any(self.path.iterdir()):
-            raise BagWriteError(f"{self.path} exists and is not empty: not overwriting a bag")
-        self.path.mkdir(parents=True, exist_ok=True)
+        try:
+            check_output_dir(self.path, "bag folder", empty=True)
+            self.path.mkdir(parents=True, exist_ok=True)
+        except PathError as exc:
+            raise BagWriteError(f"{exc}: not overwriting a bag" if "not empty" in str(exc) else str(exc)) from None
+        except OSError as exc:
+            raise BagWriteError(f"bag folder {self.path}: {exc.strerror or exc}") from None
         self.storage = storage
         self.store = store if store is not None else default_typestore()
         self.split_size = split_size_bytes

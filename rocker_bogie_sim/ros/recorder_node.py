@@ -44,6 +44,7 @@ from ..bag.convert import Converter  # noqa: E402
 from ..bag.types import PLANT_TOPICS, default_typestore, ensure_type  # noqa: E402
 from ..bag.writer import STORAGES, BagWriteError, BagWriter  # noqa: E402
 from ..errors import RockerBogieError  # noqa: E402
+from ..paths import check_output_dir  # noqa: E402
 
 _STOP = object()
 DISCOVERY_PERIOD_S = 0.5
@@ -270,6 +271,12 @@ def main(args: list[str] | None = None) -> int:
 
     argv = list(sys.argv if args is None else args)
     opts = parse_args(remove_ros_args(argv)[1:])
+    opts.output = opts.output or f"rosbag2_{datetime.now().strftime('%Y_%m_%d-%H_%M_%S')}"
+    try:  # before DDS starts and anything subscribes
+        check_output_dir(opts.output, "-o", empty=True)
+    except RockerBogieError as exc:
+        print(f"recorder: error: {exc}", file=sys.stderr)
+        return 2
     stop = threading.Event()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
