@@ -77,6 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_bag import add_commands as add_bag_commands
 
     add_bag_commands(sub)
+    from .cli_ranges import document
+
+    document(sub)
     return parser
 
 
@@ -164,8 +167,6 @@ def _progress_bar(total: int, desc: str) -> Any:
 
 def _cmd_climb(args: argparse.Namespace) -> int:
     params = load_params(args.config)
-    if args.points < 3 or args.points > 10000:
-        raise RockerBogieError(f"--points {args.points} is out of range: use 3 ... 10000")
     r = params.wheel_radius_m
     if args.height is not None:
         wheels = [args.wheel or "front"]
@@ -207,6 +208,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        from .cli_ranges import check
+
+        check(args.command, args)
         return int(args.func(args))
     except RockerBogieError as exc:
         print(f"{PROG} {args.command}: error: {exc}", file=sys.stderr)

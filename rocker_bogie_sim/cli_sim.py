@@ -75,10 +75,8 @@ def add_commands(sub: Any, finite: Any) -> None:
 
 def _params(args: argparse.Namespace) -> RoverParams:
     params = load_params(args.config)
-    if getattr(args, "friction", None) is not None:
+    if getattr(args, "friction", None) is not None:  # ranges: cli_ranges.RANGES
         mu = args.friction
-        if not 0.0 < mu <= 5.0:
-            raise RockerBogieError(f"--friction {mu} is out of range: use 0 < mu <= 5")
         params = dataclasses.replace(params, ground=dataclasses.replace(params.ground, friction_coefficient=mu))
     return params
 
@@ -94,12 +92,8 @@ def _scenario(args: argparse.Namespace, params: RoverParams) -> Scenario:
     else:
         raise RockerBogieError(f"name a scenario ({', '.join(scenario_names())}) or give --terrain SPEC")
     if args.duration is not None:
-        if not 0.0 < args.duration <= 600.0:
-            raise RockerBogieError(f"--duration {args.duration} is out of range: use 0 < S <= 600")
         sc = dataclasses.replace(sc, duration_s=args.duration)
     if args.voltage is not None:
-        if abs(args.voltage) > 48.0:
-            raise RockerBogieError(f"--voltage {args.voltage} is out of range: use -48 ... 48 V")
         sc = dataclasses.replace(sc, voltage_v=args.voltage)
     return sc
 
@@ -262,9 +256,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     params = load_params(args.config)
     flat_model = build_model(params, parse_terrain("flat"))
     methods = [DEFAULT_METHOD, "lsoda"] if flat_model.native is not None else ["lsoda"]
-    repeat = max(1, int(args.repeat))
-    if not 0.0 < args.max_step <= 1.0:
-        raise RockerBogieError(f"--max-step {args.max_step} is out of range: use 0 < S <= 1")
+    repeat = args.repeat
     print(f"offline simulation, rtol 1e-6, atol 1e-9 (momenta 1e-7 in C), max step {1e3 * args.max_step:g} ms, "
           f"{flat_model.backend} right-hand side; "
           f"real-time factor = simulated s / wall s (and / CPU s of the thread), best of {repeat} (lsoda: 1) runs, "

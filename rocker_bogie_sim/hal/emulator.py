@@ -612,7 +612,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m rocker_bogie_sim.hal.emulator",
                                      description="Emulate the rover's CAN motor controllers (see can-emulator).")
     add_arguments(parser)
-    return run_cli(parser.parse_args(argv))
+    args = parser.parse_args(argv)
+    from ..cli_ranges import check
+    from ..errors import RockerBogieError
+
+    try:
+        check("can-emulator", args)
+    except RockerBogieError as exc:
+        print(f"can-emulator: error: {exc}", file=sys.stderr)
+        return 2
+    return run_cli(args)
 
 
 if __name__ == "__main__":

@@ -51,7 +51,7 @@ def test_duration_and_scheduled_fault():
     (["--protocol", "odrive", "--interface", "virtual", "--ids", "1,2,99"], "different ids 0 ... 63"),
     (["--protocol", "vesc", "--interface", "virtual", "--fault", "1:melt"], "--fault kind 'melt' is unknown"),
     (["--protocol", "vesc", "--interface", "nosuchbus"], "cannot open CAN bus interface 'nosuchbus'"),
-    (["--protocol", "vesc", "--interface", "virtual", "--feedback-rate-hz", "0"], "feedback_rate_hz = 0.0"),
+    (["--protocol", "vesc", "--interface", "virtual", "--feedback-rate-hz", "0"], "--feedback-rate-hz 0.0 is out of"),
 ])
 def test_bad_input_is_one_line_exit_2(args, message):
     p = subprocess.run([*EMULATOR, *args], capture_output=True, text=True, cwd=REPO, timeout=30)

@@ -1,0 +1,97 @@
+"""The range of every numeric option of every ``rocker-bogie`` command, in one table.
+
+:func:`check` runs after the arguments are parsed and before the command starts; a value out
+of its range (NaN and infinities included) is one line naming the option, the value and the
+range. :func:`document` appends each range to the option's ``--help`` text.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from .errors import RockerBogieError
+
+TERRAIN_EXTENT_M = 1.0e4
+"""The terrain is defined for |x| <= this (physics/terrain.py)."""
+
+
+@dataclass(frozen=True)
+class Range:
+    lo: float
+    hi: float
+    lo_open: bool = False
+    unit: str = ""
+    integer: bool = False
+    symbol: str = "X"  # the option's metavar
+
+    def contains(self, value: float) -> bool:
+        if not math.isfinite(value):
+            return False
+        return (self.lo < value if self.lo_open else self.lo <= value) and value <= self.hi
+
+    def text(self) -> str:
+        lo = f"{self.lo:g} {'<' if self.lo_open else '<='} {self.symbol} <= {self.hi:g}"
+        return lo + (f" {self.unit}" if self.unit else "") + (", a whole number" if self.integer else "")
+
+
+X = Range(-TERRAIN_EXTENT_M, TERRAIN_EXTENT_M, unit="m", symbol="X")
+
+RANGES: dict[str, dict[str, Range]] = {
+    "statics": {
+        "--x-rear": X,
+        "--fx": Range(-1e4, 1e4, unit="N", symbol="N"),
+        "--fy": Range(-1e4, 1e4, unit="N", symbol="N"),
+        "--moment": Range(-1e4, 1e4, unit="N m", symbol="NM"),
+    },
+    "climb": {
+        # the climb itself limits the height to 2.5 wheel radii
+        "--height": Range(0.0, 10.0, lo_open=True, unit="m", symbol="H"),
+        "--points": Range(3, 10000, integer=True, symbol="N"),
+    },
+    "simulate": {
+        "--duration": Range(0.0, 600.0, lo_open=True, unit="s", symbol="S"),
+        "--voltage": Range(-48.0, 48.0, unit="V", symbol="V"),
+        "--friction": Range(0.0, 5.0, lo_open=True, symbol="MU"),
+    },
+    "bench": {
+        "--stepper-seconds": Range(0.01, 600.0, unit="s", symbol="S"),  # ten 1 ms steps at least
+        "--max-step": Range(0.0, 1.0, lo_open=True, unit="s", symbol="S"),
+        "--repeat": Range(1, 100, integer=True, symbol="N"),
+    },
+    "can-emulator": {
+        "--bitrate": Range(10_000, 1_000_000, unit="bit/s", integer=True, symbol="BITRATE"),
+        "--angle-sensor-id": Range(-1, 0x7FF, integer=True, symbol="ID"),  # -1: none
+        "--feedback-rate-hz": Range(0.0, 10000.0, lo_open=True, unit="Hz", symbol="HZ"),
+        "--heartbeat-rate-hz": Range(0.0, 10000.0, lo_open=True, unit="Hz", symbol="HZ"),
+        "--x-rear": X,
+        "--duration": Range(0.0, 1e6, lo_open=True, unit="s", symbol="S"),
+        "--seed": Range(0, 2**32 - 1, integer=True, symbol="SEED"),
+    },
+}
+
+
+def _dest(option: str) -> str:
+    return option.lstrip("-").replace("-", "_")
+
+
+def check(command: str, args: argparse.Namespace) -> None:
+    """Raise :class:`RockerBogieError` for the first option of ``command`` whose value is out of range."""
+    for option, rng in RANGES.get(command, {}).items():
+        value = getattr(args, _dest(option), None)
+        if value is None or isinstance(value, bool):
+            continue
+        if not rng.contains(float(value)):
+            raise RockerBogieError(f"{option} {value} is out of range: use {rng.text()}")
+
+
+def document(subparsers: Any) -> None:
+    """Append each range to its option's ``--help`` text."""
+    for command, parser in subparsers.choices.items():
+        table = RANGES.get(command, {})
+        for action in parser._actions:
+            for option in action.option_strings:
+                if option in table:
+                    action.help = f"{action.help or ''} [{table[option].text()}]".strip()
