@@ -83,7 +83,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             run.name, other.name = str(run.source), str(other.source)
     out = Path(args.out) if args.out else default_out(src, run)
     if not args.out:
-        check_output_dir(out, "analyze: output folder")
+        check_output_dir(out, "output folder")
     paths, summ = analyze(run, params, out, other, args.terrain)
     status = 0
     for r in (run, other):

@@ -230,6 +230,7 @@ class _McapScan:
         self.summary_chunks: list[tuple[int, int]] = []
         self.summary_count: int | None = None
         self.messages_read = 0
+        self._defined: set[int] = set()  # schemas whose definition is registered
 
     # ------------------------------------------------------------------ one record
     def _check(self, buf: Any, pos: int, end: int) -> tuple[int, int, int]:
@@ -324,6 +325,7 @@ class _McapScan:
                     text, _ = _string(buf, q)
                     self.schemas[sid] = (name, enc, text)
                     self.types.add_definition(name, enc, text)
+                    self._defined.add(sid)
                 elif op == 0x04:
                     cid, sid = struct.unpack_from("<HH", buf, body)
                     topic, _ = _string(buf, body + 4)
@@ -336,8 +338,7 @@ class _McapScan:
                         self.unknown_channel += 1
                     else:
                         self.messages_read += 1
-                        yield RawMessage(channel[0], self.schemas.get(channel[1], ("", "", ""))[0], log_time,
-                                         bytes(buf[body + 22:stop]))
+                        yield RawMessage(channel[0], self._msgtype(channel[1]), log_time, bytes(buf[body + 22:stop]))
                 elif op == 0x06:
                     if not top:
                         raise _Bad(f"a chunk inside the chunk at byte {base}")
@@ -391,7 +392,7 @@ class _McapScan:
         if channel is None:
             return None
         self.messages_read += 1
-        return RawMessage(channel[0], self.schemas.get(channel[1], ("", "", ""))[0],
+        return RawMessage(channel[0], self._msgtype(channel[1]),
                           _U64.unpack_from(buf, body + 6)[0], bytes(buf[body + 22:stop]))
 
     def _cut_chunk_data(self, buf: Any, pos: int, end: int) -> int | None:
@@ -460,11 +461,21 @@ class _McapScan:
                 pos = body + length
         except (_Bad, struct.error, UnicodeDecodeError) as exc:
             self.summary_problem = f"the summary section does not parse ({exc})"
-        for sid, (name, enc, text) in schemas.items():
-            self.schemas.setdefault(sid, (name, enc, text))
-            self.types.add_definition(name, enc, text)
+        for sid, schema in schemas.items():  # registered only if the data section's copy is lost: _msgtype
+            self.schemas.setdefault(sid, schema)
         for cid, ch in channels.items():
             self.channels.setdefault(cid, ch)
+
+    def _msgtype(self, sid: int) -> str:
+        """The type name of schema ``sid``; its definition is registered from the summary's copy if the data
+        section's was not read (a copy in the data section comes first, so a damaged summary cannot win)."""
+        schema = self.schemas.get(sid)
+        if schema is None:
+            return ""
+        if sid not in self._defined:
+            self._defined.add(sid)
+            self.types.add_definition(*schema)
+        return schema[0]
 
     def summary_whole(self) -> bool:
         """Whether the summary section indexes exactly the chunks and messages the scan found."""

@@ -117,8 +117,16 @@ def summary_start(f: Path) -> int:
     return int.from_bytes(data[-8 - 20:-8 - 12], "little")  # the footer's summary_start
 
 
+def channel_record(f: Path) -> int:
+    """Where the first /joint_states channel record starts (its topic string follows 13 bytes in)."""
+    topic = b"/joint_states"
+    return f.read_bytes().find(len(topic).to_bytes(4, "little") + topic) - 13
+
+
 DAMAGE = {
     "header": lambda f, size: list(range(9, 17)),  # the header record's length
+    # the channel record's length: the topic is known from the summary's copy
+    "channel": lambda f, size: list(range(channel_record(f) + 1, channel_record(f) + 9)),
     "summary": lambda f, size: list(range(summary_start(f) + 9, summary_start(f) + 17)),
     "random": lambda f, size: random.Random(16).sample(range(size), 25),
     "random-2": lambda f, size: random.Random(1616).sample(range(size), 200),
@@ -139,7 +147,7 @@ def test_damaged_mcap_keeps_every_message_the_independent_reader_finds(bags, tmp
     assert (bag / "metadata.yaml.orig").read_bytes() == original_meta
     repaired = repaired_messages(bag)
     assert_keeps(independent, repaired)
-    if damage in ("header", "summary"):  # nothing of the data section is damaged: every message is there
+    if damage in ("header", "summary", "channel"):  # no message is damaged: every message is there
         assert len(repaired) == N + N // 10
     assert_whole(bag, len(repaired))
     assert sorted(p.name for p in bag.iterdir()) == ["bag_0.mcap", "bag_0.mcap.orig", "metadata.yaml",
