@@ -55,12 +55,11 @@ def test_every_numeric_option_has_a_range_and_every_range_an_option():
 
 
 @pytest.mark.skipif(not CLI.exists(), reason="run `make setup` first")
-def test_help_and_one_bad_value_of_each_numeric_option_in_a_real_process():
+def test_help_of_every_command_and_the_issues_bad_values_in_a_real_process():
     runs: list[tuple[list[str], str]] = [([name, "--help"], "") for name in subparsers()]
-    runs += [([name, *REQUIRED.get(name, []), option, below(rng)], option)
-             for name, table in RANGES.items() for option, rng in table.items()]
-    runs += [(["bench", "--stepper-seconds", "0"], "--stepper-seconds"),  # the issue's: ZeroDivisionError
-             (["bench", "--stepper-seconds", "-5"], "--stepper-seconds")]  # and "-5086472x real time", exit 0
+    runs += [(["bench", "--stepper-seconds", "0"], "--stepper-seconds"),  # was a ZeroDivisionError
+             (["bench", "--stepper-seconds", "-5"], "--stepper-seconds"),  # was "-5086472x real time", exit 0
+             (["can-emulator", "--protocol", "vesc", "--duration", "nan"], "--duration")]  # was: never stops
     with ThreadPoolExecutor(4) as pool:
         results = list(pool.map(lambda r: cli(*r[0]), runs))
     for (args, option), p in zip(runs, results, strict=True):
@@ -84,9 +83,9 @@ def run_main(args: list[str]) -> int:
 
 
 @pytest.mark.parametrize("name", sorted(RANGES))
-def test_values_above_the_range_and_not_finite_are_refused(name, capsys):
+def test_values_below_and_above_the_range_and_not_finite_are_refused(name, capsys):
     for option, rng in RANGES[name].items():
-        for value in [above(rng)] + ([] if rng.integer else ["nan", "inf", "-inf"]):
+        for value in [below(rng), above(rng)] + ([] if rng.integer else ["nan", "inf", "-inf"]):
             assert run_main([name, *REQUIRED.get(name, []), option, value]) == 2, (option, value)
             err = capsys.readouterr().err.strip()
             assert len(err.splitlines()) == 1 and option in err, err

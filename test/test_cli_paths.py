@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -58,49 +59,77 @@ def bag(tmp_path_factory) -> Path:
     return path
 
 
+def all_refused(cases: list[tuple[list[str], Path | None, tuple[str, ...]]]) -> None:
+    """Each command must be refused in one line naming ``words``: those in a read-only mount or on a FIFO
+    in a real process (side by side), the others in this one (the same ``main``, without the start-up)."""
+    real = [c for c in cases if c[1] is not None or any("fifo" in a or a.startswith("/dev/") for a in c[0])]
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(lambda c: run(c[0], ro=c[1]), real))
+    for (_, _, words), p in zip(real, results, strict=True):
+        one_line_error(p, *words)
+    for args, _, words in (c for c in cases if c not in real):
+        one_line_error(in_process(args[1:]), *words)
+
+
+def in_process(args: list[str]) -> subprocess.CompletedProcess[str]:
+    import contextlib
+    import io
+
+    from rocker_bogie_sim.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(args)
+        except SystemExit as exc:
+            code = int(exc.code or 0)
+    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
+
+
 # ---------------------------------------------------------------------- F4: analyze on what is not a bag
 def test_analyze_refuses_devices_and_fifos_without_blocking(tmp_path, bag):
-    fifo = tmp_path / "x.mcap"
+    fifo = tmp_path / "fifo" / "x.mcap"
+    fifo.parent.mkdir()
     os.mkfifo(fifo)
+    cases: list[tuple[list[str], Path | None, tuple[str, ...]]] = []
     for target in ("/dev/null", "/dev/zero", str(fifo)):
-        one_line_error(run([str(CLI), "analyze", target]), target, "not a folder")
-        one_line_error(run([str(CLI), "analyze", str(bag), "--compare", target, "--out", str(tmp_path / "an")]),
-                       "--compare", target)
-    assert sorted(os.listdir(tmp_path)) == ["x.mcap"]  # nothing written
+        cases.append(([str(CLI), "analyze", target], None, (target, "not a folder")))
+        cases.append(([str(CLI), "analyze", str(bag), "--compare", target, "--out", str(tmp_path / "an")], None,
+                      ("--compare", target)))
+    all_refused(cases)
+    assert sorted(os.listdir(tmp_path)) == ["fifo"] and os.listdir(fifo.parent) == ["x.mcap"]  # nothing written
 
 
 # ---------------------------------------------------------------------- F2: output paths
-def test_simulate_output_paths(tmp_path, ro_dir):
-    existing = tmp_path / "file"
-    existing.write_text("mine\n")
-    sim = [str(CLI), "simulate", "flat", "--duration", "0.2"]
-    one_line_error(run([*sim, "--out", str(existing)]), "--out", "a file, not a folder")
-    one_line_error(run([*sim, "--out", "/dev/null"]), "--out", "a character device")
-    one_line_error(run([*sim, "--out", "/proc/rocker-bogie-out"]), "--out", "cannot write")
-    one_line_error(run([*sim, "--out", str(ro_dir / "out")], ro=ro_dir), "--out", "Read-only file system")
+def test_output_paths_of_simulate_statics_graph_and_analyze(tmp_path, ro_dir, bag):
+    (tmp_path / "file").write_text("mine\n")
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "bag").write_text("not a folder\n")
-    one_line_error(run([*sim, "--out", str(tmp_path / "run"), "--bag"]), "--bag", "a file, not a folder")
-    assert existing.read_text() == "mine\n" and sorted(os.listdir(tmp_path / "run")) == ["bag"]
-
-
-def test_statics_plot_graph_out_and_analyze_out(tmp_path, ro_dir, bag):
-    statics = [str(CLI), "statics", "--terrain", "flat", "--x-rear", "0", "--plot"]
-    one_line_error(run([*statics, str(ro_dir / "pose.png")], ro=ro_dir), "--plot", "Read-only file system")
-    one_line_error(run([*statics, "/proc/pose.png"]), "--plot", "cannot write")
     (tmp_path / "dir.png").mkdir()
-    one_line_error(run([*statics, str(tmp_path / "dir.png")]), "--plot", "a folder, not a file")
-    one_line_error(run([*statics, str(tmp_path / "none" / "pose.png")]), "--plot", "does not exist")
+    sim = [str(CLI), "simulate", "flat", "--duration", "0.2"]
+    statics = [str(CLI), "statics", "--terrain", "flat", "--x-rear", "0", "--plot"]
     graph = [str(CLI), "graph", "--out"]
-    one_line_error(run([*graph, str(ro_dir / "g.dot")], ro=ro_dir), "--out", "Read-only file system")
-    one_line_error(run([*graph, str(tmp_path / "dir.png")]), "--out", "a folder, not a file")
-    one_line_error(run([*graph, "/proc/g.svg"]), "--out", "cannot write")
-    (tmp_path / "file").write_text("mine\n")
-    one_line_error(run([str(CLI), "analyze", str(bag), "--out", str(tmp_path / "file")]), "--out", "a file")
-    one_line_error(run([str(CLI), "analyze", str(bag), "--out", "/dev/null"]), "--out", "a character device")
-    one_line_error(run([str(CLI), "analyze", str(bag), "--out", str(ro_dir / "an")], ro=ro_dir), "--out",
-                   "Read-only file system")
+    analyze = [str(CLI), "analyze", str(bag), "--out"]
+    ro = "Read-only file system"
+    all_refused([
+        ([*sim, "--out", str(tmp_path / "file")], None, ("--out", "a file, not a folder")),
+        ([*sim, "--out", "/dev/null"], None, ("--out", "a character device")),
+        ([*sim, "--out", "/proc/rocker-bogie-out"], None, ("--out", "cannot write")),
+        ([*sim, "--out", str(ro_dir / "out")], ro_dir, ("--out", ro)),
+        ([*sim, "--out", str(tmp_path / "run"), "--bag"], None, ("--bag", "a file, not a folder")),
+        ([*statics, str(ro_dir / "pose.png")], ro_dir, ("--plot", ro)),
+        ([*statics, "/proc/pose.png"], None, ("--plot", "cannot write")),
+        ([*statics, str(tmp_path / "dir.png")], None, ("--plot", "a folder, not a file")),
+        ([*statics, str(tmp_path / "none" / "pose.png")], None, ("--plot", "does not exist")),
+        ([*graph, str(ro_dir / "g.dot")], ro_dir, ("--out", ro)),
+        ([*graph, str(tmp_path / "dir.png")], None, ("--out", "a folder, not a file")),
+        ([*graph, "/proc/g.svg"], None, ("--out", "cannot write")),
+        ([*analyze, str(tmp_path / "file")], None, ("--out", "a file")),
+        ([*analyze, "/dev/null"], None, ("--out", "a character device")),
+        ([*analyze, str(ro_dir / "an")], ro_dir, ("--out", ro)),
+    ])
     assert (tmp_path / "file").read_text() == "mine\n"
+    assert sorted(os.listdir(tmp_path)) == ["dir.png", "file", "run"] and os.listdir(tmp_path / "run") == ["bag"]
 
 
 @pytest.mark.dds  # the recorder refuses before DDS starts; were it to start, it must be in the namespace
