@@ -125,8 +125,12 @@ def reindex(path: str | Path) -> ReindexResult:
                  and list(old.get("relative_file_paths") or []) == [f.name for f in files]
                  and all(s.data_end and s.summary_whole() if isinstance(s, _McapScan) else s.whole for s in scans))
         meta = out.close(custom_data={str(k): str(v) for k, v in (custom or {}).items()})
-    except BaseException:
+    except OSError as exc:  # a full disk: the original is as it was
         shutil.rmtree(tmp_root, ignore_errors=True)  # only what this call wrote
+        raise BagWriteError(f"{folder}: writing the repaired bag failed ({exc.strerror or exc}); nothing of the "
+                            "original was changed") from None
+    except BaseException:
+        shutil.rmtree(tmp_root, ignore_errors=True)
         raise
     if whole:
         shutil.rmtree(tmp_root)

@@ -232,3 +232,17 @@ def test_devices_and_fifos_are_refused_without_blocking(tmp_path):
         p = subprocess.run([str(CLI), "reindex", target], capture_output=True, text=True, timeout=60, cwd=REPO)
         one_line_error(p)
     assert fifo.exists() and sorted(os.listdir(tmp_path)) == ["x.mcap"]
+
+
+def test_a_bag_on_a_read_only_mount_is_refused_and_left_as_it_is(bags, tmp_path):
+    bag = copy_bag(bags["mcap"], tmp_path / "bag")
+    f = bag / "bag_0.mcap"
+    flip(f, list(range(summary_start(f) + 9, summary_start(f) + 17)))  # it needs rewriting
+    before = tree(bag)
+    script = f'mount --bind "{bag}" "{bag}" && mount -o remount,bind,ro "{bag}" && exec "$@"'
+    p = subprocess.run(["unshare", "--mount", "sh", "-c", script, "sh", str(CLI), "reindex", str(bag)],
+                       capture_output=True, text=True, timeout=60, cwd=REPO)
+    if "mount:" in p.stderr:
+        pytest.skip(f"cannot make a read-only bind mount here: {p.stderr.strip()}")
+    assert "Read-only file system" in one_line_error(p)
+    assert tree(bag) == before
