@@ -16,11 +16,24 @@ Junction structure (names as in the graph; every other flow follows from these):
   the geometric penetration) and R (Hunt-Crossley damper) on 1_ni; the rim 0_slipi: r omega =
   v_t + v_slip, with the traction R (regularised Coulomb, mu N tanh(v_slip / v_eps)) on
   1_slipi.
-* Per wheel i, the motor: Se (armature voltage) -> ``1_ii`` (current; I = inductance,
-  R = resistance) -> GY (k_t) -> ``1_mi`` (motor shaft) -> TF (1/n) -> ``1_wi`` (wheel; I =
-  wheel inertia plus the rotor and gearhead inertia reflected through the gear, n^2 J_rotor:
-  the rigid gear would otherwise put one of the two in derivative causality; R = rolling
-  resistance, motor Coulomb friction and gear losses).
+* Per wheel i, the motor, whose stator is bolted to the link that carries the wheel (the bogie
+  for A and B, the rocker/body for C): Se (armature voltage) -> ``1_ii`` (current; I =
+  inductance, R = resistance) -> GY (k_t) -> ``1_mi`` (motor shaft) -> TF (1/n) -> ``1_ri``
+  (the wheel's speed relative to its link; I = wheel inertia plus the rotor and gearhead inertia
+  reflected through the gear, n^2 J_rotor; R = motor Coulomb friction and gear losses) ->
+  ``0_wi``, which splits the relative speed into the wheel's absolute speed ``1_wi`` (the rim:
+  traction, rolling resistance) and the link's rate (wheel speeds count clockwise, link rates
+  counter-clockwise: omega_rel = omega_w + omega_link). The common effort of 0_wi, the torque
+  the drive puts on the wheel, reacts on the link: with the axle force, that is the traction
+  acting on the link at the contact point (the lever arms of eqs. 4.11/4.12). The rolling
+  resistance c N r reacts there too (the normal force acts c r ahead of the contact point).
+* Inertia of the relative motion: clockwise, the rotor turns at n omega_rel - omega_link and the
+  wheel at omega_rel - omega_link, so the kinetic energy has a cross term -(J_wheel + n J_rotor)
+  omega_rel omega_link and a link term (J_wheel + J_rotor) omega_link^2 / 2. Both are left out:
+  with the default config, J_wheel + n J_rotor = 2.3e-3 kg m^2 against 0.0716 kg m^2 on the
+  relative motion (3.2 %), and J_wheel + J_rotor = 2.0e-3 kg m^2 per wheel against the 0.02 kg m^2 bogie and
+  the 0.616 kg m^2 body. Keeping them would put one of the three inertias at 0_wi in derivative
+  causality (a mass matrix that is not diagonal); the graph keeps every storage integral.
 
 The displacement states x_G, y_G, rho, psi integrate the flows of 1_Gx, 1_Gy, 1_rho, 1_psi.
 The signals (positions, contact normals, penetrations, lever arms) are computed from them and
@@ -33,19 +46,21 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from importlib import resources
 
 import numpy as np
 
 from .bondgraph.codegen import Assign, CompiledModel, ModelSpec, generate
 from .bondgraph.core import BondGraph
 from .bondgraph.native import NativeModel, build_native, c_source
+from .motor import reflected_inertia_kg_m2
 from .params import WHEELS, RoverParams
 from .terrain import Terrain
 
 SLOTS = ("1", "2")
+"""Contact slots per wheel: a wheel in a corner touches two features (floor and wall) at once."""
 _SECOND_CONTACT_DEG = 20.0
 """A second contact of a wheel must push in a direction this different from the first's."""
-"""Contact slots per wheel: a wheel in a corner touches two features (floor and wall) at once."""
 BODY_POINTS = ("C", "K")
 """Points of the rocker/body with velocity junctions (D only moves with them: a signal)."""
 BOGIE_POINTS = ("A", "B")
@@ -133,67 +148,11 @@ def terrain_contact_function(terrain: Terrain) -> Callable[[float, float], tuple
     return contact
 
 
-C_TERRAIN = r"""
-#define SECOND_CONTACT_COS %(cos_sep)r
-static int rb_below(const double* T, int nT, double px, double py) {
-    for (int i = 0; i < nT; ++i) {
-        const double* s = T + 7 * i;
-        if (s[2] > 0.0 && s[0] <= px && px < s[0] + s[2]) return py < s[1] + (px - s[0]) / s[2] * s[3];
-    }
-    return 0;
-}
-static void rb_one(const double* T, int nT, double px, double py, const double* s, double qx, double qy,
-                   double d2, int at_end, double* o) {
-    double dist = sqrt(d2);
-    if (dist > 1e-12) {
-        double nx = (px - qx) / dist, ny = (py - qy) / dist;
-        int inside = at_end ? rb_below(T, nT, px, py) : (nx * s[5] + ny * s[6] < 0.0);
-        if (inside) { o[0] = -dist; o[1] = -nx; o[2] = -ny; } else { o[0] = dist; o[1] = nx; o[2] = ny; }
-    } else { o[0] = 0.0; o[1] = s[5]; o[2] = s[6]; }
-}
-static void rb_closest(const double* s, double px, double py, double* qx, double* qy, double* d2, int* end) {
-    double t = ((px - s[0]) * s[2] + (py - s[1]) * s[3]) * s[4];
-    *end = t <= 0.0 || t >= 1.0;
-    if (*end) {
-        t = t < 0.0 ? 0.0 : 1.0;
-        *qx = s[0] + t * s[2];
-        *qy = s[1] + t * s[3];
-    } else {  /* foot of the perpendicular from the normal component (no cancellation on long segments) */
-        double h = (px - s[0]) * s[5] + (py - s[1]) * s[6];
-        *qx = px - h * s[5];
-        *qy = py - h * s[6];
-    }
-    *d2 = (px - *qx) * (px - *qx) + (py - *qy) * (py - *qy);
-}
-/* Same algorithm as terrain_contact_function in rover_model.py. */
-#define RB_CACHE 64
-static void terrain_contact(const double* T, int nT, double px, double py, double* o) {
-    double best = 1e300, bqx = 0.0, bqy = 0.0, qx, qy, d2;
-    double cq[RB_CACHE][3];
-    int ce[RB_CACHE];
-    int bi = 0, bend = 0, end;
-    for (int i = 0; i < nT; ++i) {
-        rb_closest(T + 7 * i, px, py, &qx, &qy, &d2, &end);
-        if (i < RB_CACHE) { cq[i][0] = qx; cq[i][1] = qy; cq[i][2] = d2; ce[i] = end; }
-        if (d2 < best) { best = d2; bqx = qx; bqy = qy; bi = i; bend = end; }
-    }
-    rb_one(T, nT, px, py, T + 7 * bi, bqx, bqy, best, bend, o);
-    double second = 1e300, cqx = 0.0, cqy = 0.0;
-    int ci = -1, cend = 0;
-    double sgn = o[0] >= 0.0 ? 1.0 : -1.0;
-    for (int i = 0; i < nT; ++i) {
-        if (i < RB_CACHE) { qx = cq[i][0]; qy = cq[i][1]; d2 = cq[i][2]; end = ce[i]; }  /* first pass's */
-        else rb_closest(T + 7 * i, px, py, &qx, &qy, &d2, &end);
-        if (d2 >= second || d2 > 1.0) continue;
-        double dist = sqrt(d2);
-        if (dist <= 1e-12) continue;
-        if (((px - qx) * o[1] + (py - qy) * o[2]) / dist * sgn > SECOND_CONTACT_COS) continue;
-        second = d2; cqx = qx; cqy = qy; ci = i; cend = end;
-    }
-    if (ci < 0) { o[3] = 1e3; o[4] = 0.0; o[5] = 1.0; }
-    else rb_one(T, nT, px, py, T + 7 * ci, cqx, cqy, second, cend, o + 3);
-}
-"""
+def terrain_contact_c() -> str:
+    """The C of the contact query, ``terrain_contact`` (physics/terrain_contact.c, the same
+    algorithm as :func:`terrain_contact_function`), with its angle between two contacts defined."""
+    text = resources.files("rocker_bogie_sim.physics").joinpath("terrain_contact.c").read_text(encoding="utf-8")
+    return f"#define SECOND_CONTACT_COS {math.cos(math.radians(_SECOND_CONTACT_DEG))!r}\n{text}"
 
 
 def terrain_segments(terrain: Terrain) -> np.ndarray:
@@ -329,9 +288,14 @@ def build_graph(params: RoverParams) -> BondGraph:
             g.bond(f"0_slip{c}", f"1_slip{c}")
             g.bond(f"1_slip{c}", f"R_traction{c}", name=f"tr{c}")
         mgrp = f"motor_{w}"
-        j_eq = p.wheel_inertia_kg_m2 + n * n * m.rotor_inertia_kg_m2
-        g.add(f"1_w{w}", "1", doc=f"wheel {w} angular velocity (rad/s)", group=mgrp)
-        g.add(f"I_w{w}", "I", inertia=j_eq, doc=f"wheel + reflected rotor inertia {j_eq:.4g} kg m^2", group=mgrp)
+        link = "1_psi" if w in ("A", "B") else "1_rho"  # the motor's stator is bolted to this link
+        j_eq = reflected_inertia_kg_m2(p)
+        g.add(f"1_w{w}", "1", doc=f"wheel {w} absolute angular velocity (rad/s)", group=mgrp)
+        g.add(f"0_w{w}", "0", doc=f"torque between wheel {w} and its link (common effort, N m)", group=mgrp)
+        g.add(f"1_r{w}", "1", doc=f"wheel {w} angular velocity relative to its link (rad/s): the gear output",
+              group=mgrp)
+        g.add(f"I_w{w}", "I", inertia=j_eq,
+              doc=f"wheel + reflected rotor inertia {j_eq:.4g} kg m^2, on the relative motion", group=mgrp)
         eps_w = gr.wheel_speed_rad_s
         g.add(f"R_roll{w}", "R", law=f"{gr.rolling_resistance * r!r} * (N_{w}1 + N_{w}2) * tanh(f / {eps_w!r})",
               doc=f"rolling resistance {gr.rolling_resistance:g} N r", group=mgrp)
@@ -339,10 +303,16 @@ def build_graph(params: RoverParams) -> BondGraph:
                f"{m.inductance_h!r})"
         g.add(f"R_gear{w}", "R", law=f"({n * m.coulomb_friction_nm!r} + {loss}) * tanh(f / {eps_w!r})",
               doc=f"motor Coulomb friction and gear losses (efficiency {m.gear_efficiency:g})", group=mgrp)
-        g.bond(f"1_w{w}", f"I_w{w}")
-        g.integrate(f"theta_{w}", f"1_w{w}")  # wheel angle (rad), for joint states
+        # Wheel speeds count clockwise (forward rolling) and link rates counter-clockwise, so
+        # omega_rel = omega_w + omega_link: the motor drives the relative motion, and the common
+        # effort of 0_w (the torque the drive puts on the wheel) reacts on the link.
+        g.bond(f"1_r{w}", f"0_w{w}")
+        g.bond(f"0_w{w}", link)
+        g.bond(f"0_w{w}", f"1_w{w}")
+        g.bond(f"1_r{w}", f"I_w{w}")
+        g.integrate(f"theta_{w}", f"1_r{w}")  # wheel angle relative to its link (rad): the encoder's
         g.bond(f"1_w{w}", f"R_roll{w}")
-        g.bond(f"1_w{w}", f"R_gear{w}")
+        g.bond(f"1_r{w}", f"R_gear{w}")
         for k in SLOTS:
             g.bond(f"1_w{w}", f"TF_r{w}{k}")
         g.add(f"Se_u{w}", "Se", law=f"u_{w}", doc=f"armature voltage of motor {w} (V)", group=mgrp)
@@ -360,7 +330,7 @@ def build_graph(params: RoverParams) -> BondGraph:
         g.bond(f"1_i{w}", f"GY_k{w}")
         g.bond(f"GY_k{w}", f"1_m{w}")
         g.bond(f"1_m{w}", f"TF_n{w}")
-        g.bond(f"TF_n{w}", f"1_w{w}")
+        g.bond(f"TF_n{w}", f"1_r{w}")
     return g
 
 
@@ -410,6 +380,9 @@ def build_model(params: RoverParams, terrain: Terrain, native: bool | None = Non
         probes[f"slip_{w}"] = f"f_tr{w}1"
         probes[f"pen_{w}"] = f"fmax(pen_{w}1, pen_{w}2)"
         probes[f"alpha_{w}"] = f"atan2(sa_{w}1, ca_{w}1)"
+        # Contact angle of the resultant normal force (both slots), 0 without contact.
+        probes[f"alphaN_{w}"] = (f"atan2(-(N_{w}1 * nx_{w}1 + N_{w}2 * nx_{w}2), "
+                                 f"N_{w}1 * ny_{w}1 + N_{w}2 * ny_{w}2 + 1e-12)")
         probes[f"N2_{w}"] = f"N_{w}2"
         probes[f"x_{w}"] = f"{w}_x"
         probes[f"y_{w}"] = f"{w}_y"
@@ -418,7 +391,7 @@ def build_model(params: RoverParams, terrain: Terrain, native: bool | None = Non
         probes[f"y_{name}"] = f"{name}_y"
     m = params.motor
     gr = params.ground
-    j_eq = params.wheel_inertia_kg_m2 + m.gear_ratio ** 2 * m.rotor_inertia_kg_m2
+    j_eq = reflected_inertia_kg_m2(params)
     stiff = {}
     for w in WHEELS:
         stiff[f"I_L{w}"] = repr(m.resistance_ohm / m.inductance_h)
@@ -452,22 +425,10 @@ def build_model(params: RoverParams, terrain: Terrain, native: bool | None = Non
         native = os.environ.get("ROCKER_BOGIE_NATIVE", "1") != "0"
     lib = None
     if native:
-        helpers = C_TERRAIN % {"cos_sep": math.cos(math.radians(_SECOND_CONTACT_DEG))}
-        source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters, helpers)
+        source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters,
+                          terrain_contact_c())
         lib = build_native(source, terrain_segments(terrain))
     return RoverModel(params=params, terrain=terrain, compiled=compiled, native=lib)
-
-
-def wheel_speed_closed_form(params: RoverParams, voltage_v: float, load_torque_nm: float) -> float:
-    """Steady wheel speed (rad/s) of one drive at a constant voltage and wheel load torque.
-
-    Motor: V = R i + k_e n omega; wheel: n k_t i = tau_load + n tau_c + (1 - eta) n k_t |i|
-    (for omega > 0 and i > 0), so i = (tau_load + n tau_c) / (eta n k_t).
-    """
-    m = params.motor
-    n = m.gear_ratio
-    i = (load_torque_nm + n * m.coulomb_friction_nm) / (m.gear_efficiency * n * m.torque_constant_nm_per_a)
-    return (voltage_v - m.resistance_ohm * i) / (m.back_emf_v_s_per_rad * n)
 
 
 def initial_state(model: RoverModel, pose_points: dict[str, np.ndarray], rho: float, psi: float,
