@@ -1,4 +1,5 @@
-"""The range of every numeric option of every ``rocker-bogie`` command, in one table.
+"""The range of every numeric option of every ``rocker-bogie`` command, in one table (can-emulator's
+come from ``hal/can_cli.py``, which checks them as they are parsed).
 
 :func:`check` runs after the arguments are parsed and before the command starts; a value out
 of its range (NaN and infinities included) is one line naming the option, the value and the
@@ -13,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .errors import RockerBogieError
+from .hal.can_cli import RANGES as CAN_RANGES
 
 TERRAIN_EXTENT_M = 1.0e4
 """The terrain is defined for |x| <= this (physics/terrain.py)."""
@@ -25,15 +27,16 @@ class Range:
     lo_open: bool = False
     unit: str = ""
     integer: bool = False
-    symbol: str = "X"  # the option's metavar
+    symbol: str = ""  # the option's metavar (default: its name, as argparse makes it)
 
     def contains(self, value: float) -> bool:
         if not math.isfinite(value):
             return False
         return (self.lo < value if self.lo_open else self.lo <= value) and value <= self.hi
 
-    def text(self) -> str:
-        lo = f"{self.lo:g} {'<' if self.lo_open else '<='} {self.symbol} <= {self.hi:g}"
+    def text(self, option: str) -> str:
+        symbol = self.symbol or _dest(option).upper()
+        lo = f"{self.lo:g} {'<' if self.lo_open else '<='} {symbol} <= {self.hi:g}"
         return lo + (f" {self.unit}" if self.unit else "") + (", a whole number" if self.integer else "")
 
 
@@ -66,13 +69,9 @@ RANGES: dict[str, dict[str, Range]] = {
         "--max-step": Range(0.0, 1.0, lo_open=True, unit="s", symbol="S"),
         "--repeat": Range(1, 100, integer=True, symbol="N"),
     },
-    "can-emulator": {
-        "--bitrate": Range(10_000, 1_000_000, unit="bit/s", integer=True, symbol="BITRATE"),
-        "--angle-sensor-id": Range(-1, 0x7FF, integer=True, symbol="ID"),  # -1: none
-        "--feedback-rate-hz": Range(0.0, 10000.0, lo_open=True, unit="Hz", symbol="HZ"),
-        "--heartbeat-rate-hz": Range(0.0, 10000.0, lo_open=True, unit="Hz", symbol="HZ"),
-        "--x-rear": X,
-        "--duration": Range(0.0, 1e6, lo_open=True, unit="s", symbol="S"),
+    "can-emulator": {  # checked as they are parsed (hal/can_cli.py's table); here for --help and --seed
+        **{option: Range(lo, hi, integer=option in ("--bitrate", "--angle-sensor-id"))
+           for option, (lo, hi) in CAN_RANGES.items()},
         "--seed": Range(0, 2**32 - 1, integer=True, symbol="SEED"),
     },
 }
@@ -89,7 +88,7 @@ def check(command: str, args: argparse.Namespace) -> None:
         if value is None or isinstance(value, bool):
             continue
         if not rng.contains(float(value)):
-            raise RockerBogieError(f"{option} {value} is out of range: use {rng.text()}")
+            raise RockerBogieError(f"{option} {value} is out of range: use {rng.text(option)}")
 
 
 def document(subparsers: Any) -> None:
@@ -99,4 +98,4 @@ def document(subparsers: Any) -> None:
         for action in parser._actions:
             for option in action.option_strings:
                 if option in table:
-                    action.help = f"{action.help or ''} [{table[option].text()}]".strip()
+                    action.help = f"{action.help or ''} [{table[option].text(option)}]".strip()

@@ -32,6 +32,7 @@ def numeric_options(parser: argparse.ArgumentParser) -> list[str]:
     """Options parsed as numbers: by their type, or by a numeric default (a custom parser such as int(s, 0))."""
     return [a.option_strings[-1] for a in parser._actions if a.option_strings and (
         a.type in (int, float, _finite)
+        or getattr(a.type, "__name__", "") in a.option_strings  # hal/can_cli.py's range-checked parsers
         or (a.type is not None and isinstance(a.default, (int, float)) and not isinstance(a.default, bool)))]
 
 
@@ -66,12 +67,12 @@ def test_help_of_every_command_and_the_issues_bad_values_in_a_real_process():
         if not option:
             assert p.returncode == 0 and p.stdout.startswith("usage:"), (args, p.stderr)
             for opt, rng in RANGES.get(args[0], {}).items():
-                assert rng.text() in " ".join(p.stdout.split()), (args, opt)
+                assert rng.text(opt) in " ".join(p.stdout.split()), (args, opt)
             continue
         assert p.returncode == 2, (args, p.stdout, p.stderr)
         lines = p.stderr.strip().splitlines()
         assert len(lines) == 1 and "Traceback" not in p.stderr, (args, p.stderr)
-        assert f"{option} " in lines[0] and "out of range" in lines[0], (args, lines[0])
+        assert option in lines[0] and "out of range" in lines[0], (args, lines[0])
         assert p.stdout == "", (args, p.stdout)
 
 
