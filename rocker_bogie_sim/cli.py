@@ -80,6 +80,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_bag import add_commands as add_bag_commands
 
     add_bag_commands(sub)
+    from .cli_ranges import document
+
+    document(sub)
     return parser
 
 
@@ -117,13 +120,9 @@ def statics_report(params: RoverParams, terrain_spec: str, x_rear_m: float, fx_n
 
 
 def _check_plot_path(path: str) -> None:
-    from pathlib import Path
+    from .paths import check_output_file
 
-    p = Path(path)
-    if p.suffix.lower() not in (".png", ".svg", ".pdf"):
-        raise RockerBogieError(f"--plot {path}: use a .png, .svg or .pdf file name")
-    if not p.parent.exists():
-        raise RockerBogieError(f"--plot {path}: folder '{p.parent}' does not exist")
+    check_output_file(path, "--plot", (".png", ".svg", ".pdf"))
 
 
 def _fmt(value: float | None, spec: str) -> str:
@@ -151,9 +150,9 @@ def _print_statics(rep: dict[str, Any]) -> None:
 
 
 def _cmd_statics(args: argparse.Namespace) -> int:
-    params = load_params(args.config)
     if args.plot is not None:
         _check_plot_path(args.plot)
+    params = load_params(args.config)
     rep = statics_report(params, args.terrain, args.x_rear, args.fx, args.fy, args.moment, plot_path=args.plot)
     if args.json:
         print(json.dumps(rep))
@@ -171,8 +170,6 @@ def _progress_bar(total: int, desc: str) -> Any:
 
 def _cmd_climb(args: argparse.Namespace) -> int:
     params = load_params(args.config)
-    if args.points < 3 or args.points > 10000:
-        raise RockerBogieError(f"--points {args.points} is out of range: use 3 ... 10000")
     r = params.wheel_radius_m
     if args.height is not None:
         wheels = [args.wheel or "front"]
@@ -214,6 +211,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        from .cli_ranges import check
+
+        check(args.command, args)
         return int(args.func(args))
     except RockerBogieError as exc:
         print(f"{PROG} {args.command}: error: {exc}", file=sys.stderr)

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import RockerBogieError
+from .paths import check_output_dir
 from .physics.climbmap import KINDS, climb_map, parse_range
 from .physics.params import load_params
 
@@ -40,6 +41,8 @@ def add_command(sub: Any, finite: Any) -> None:
 def cmd_climbmap(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    out = Path(args.out)
+    check_output_dir(out, "--out")
     params = load_params(args.config)
     r = params.wheel_radius_m
     heights = parse_range(args.heights, "--heights", 0.0, 2.5 * r)
@@ -47,12 +50,7 @@ def cmd_climbmap(args: argparse.Namespace) -> int:
     if not 1 <= args.workers <= 256:
         raise RockerBogieError(f"--workers {args.workers} is out of range: use 1 ... 256")
     voltage = params.motor.nominal_voltage_v if args.voltage is None else args.voltage
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise RockerBogieError(f"--out {out}: exists and is not a folder")
     out.mkdir(parents=True, exist_ok=True)
-    if not os.access(out, os.W_OK):
-        raise RockerBogieError(f"--out {out}: folder is not writable")
     bar = tqdm(total=len(heights) * (len(frictions) + 3), desc=f"climb map ({args.terrain})", unit="run",
                file=sys.stderr, disable=None)
 

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .errors import RockerBogieError
+from .paths import check_output_dir, check_output_file
 from .physics.params import WHEELS, RoverParams, load_params
 from .physics.rover_model import build_graph, build_model
 from .physics.scenario import Scenario, load_scenario, scenario_names
@@ -75,10 +76,8 @@ def add_commands(sub: Any, finite: Any) -> None:
 
 def _params(args: argparse.Namespace) -> RoverParams:
     params = load_params(args.config)
-    if getattr(args, "friction", None) is not None:
+    if getattr(args, "friction", None) is not None:  # ranges: cli_ranges.RANGES
         mu = args.friction
-        if not 0.0 < mu <= 5.0:
-            raise RockerBogieError(f"--friction {mu} is out of range: use 0 < mu <= 5")
         params = dataclasses.replace(params, ground=dataclasses.replace(params.ground, friction_coefficient=mu))
     return params
 
@@ -94,12 +93,8 @@ def _scenario(args: argparse.Namespace, params: RoverParams) -> Scenario:
     else:
         raise RockerBogieError(f"name a scenario ({', '.join(scenario_names())}) or give --terrain SPEC")
     if args.duration is not None:
-        if not 0.0 < args.duration <= 600.0:
-            raise RockerBogieError(f"--duration {args.duration} is out of range: use 0 < S <= 600")
         sc = dataclasses.replace(sc, duration_s=args.duration)
     if args.voltage is not None:
-        if abs(args.voltage) > 48.0:
-            raise RockerBogieError(f"--voltage {args.voltage} is out of range: use -48 ... 48 V")
         sc = dataclasses.replace(sc, voltage_v=args.voltage)
     return sc
 
@@ -118,9 +113,12 @@ def write_outputs(out: Path, traj: dict[str, np.ndarray], summary: dict[str, Any
 def cmd_simulate(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    out = Path(args.out)
+    check_output_dir(out, "--out")
+    if args.bag:
+        check_output_dir(out / "bag", "--bag")
     params = _params(args)
     sc = _scenario(args, params)
-    out = Path(args.out)
     model = build_model(params, sc.terrain)
     bar = tqdm(total=round(sc.duration_s, 3), desc=f"simulate {sc.name}", unit="sim s", file=sys.stderr,
                disable=None, bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}]")
@@ -234,18 +232,17 @@ def graph_dot(params: RoverParams) -> str:
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
-    params = load_params(args.config)
     out = Path(args.out)
-    if out.suffix.lower() not in (".dot", ".svg", ".png"):
-        raise RockerBogieError(f"--out {out}: use a .svg, .png or .dot file name")
-    if not out.parent.exists():
-        raise RockerBogieError(f"--out {out}: folder '{out.parent}' does not exist")
+    check_output_file(out, "--out", (".svg", ".png", ".dot"))
+    dot = shutil.which("dot")
+    if out.suffix.lower() != ".dot" and dot is None:
+        check_output_file(out.with_suffix(".dot"), "--out")
+    params = load_params(args.config)
     dot_text = graph_dot(params)
     if out.suffix.lower() == ".dot":
         out.write_text(dot_text)
         print(f"wrote {out}")
         return 0
-    dot = shutil.which("dot")
     if dot is None:
         dot_path = out.with_suffix(".dot")
         dot_path.write_text(dot_text)
@@ -262,9 +259,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     params = load_params(args.config)
     flat_model = build_model(params, parse_terrain("flat"))
     methods = [DEFAULT_METHOD, "lsoda"] if flat_model.native is not None else ["lsoda"]
-    repeat = max(1, int(args.repeat))
-    if not 0.0 < args.max_step <= 1.0:
-        raise RockerBogieError(f"--max-step {args.max_step} is out of range: use 0 < S <= 1")
+    repeat = args.repeat
     print(f"offline simulation, rtol 1e-6, atol 1e-9 (momenta 1e-7 in C), max step {1e3 * args.max_step:g} ms, "
           f"{flat_model.backend} right-hand side; "
           f"real-time factor = simulated s / wall s (and / CPU s of the thread), best of {repeat} (lsoda: 1) runs, "

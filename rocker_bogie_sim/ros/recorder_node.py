@@ -46,6 +46,7 @@ from ..bag.convert import Converter  # noqa: E402
 from ..bag.types import PLANT_TOPICS, default_typestore, ensure_type  # noqa: E402
 from ..bag.writer import STORAGES, BagWriteError, BagWriter  # noqa: E402
 from ..errors import RockerBogieError  # noqa: E402
+from ..paths import check_output_dir  # noqa: E402
 from .spin import STARTUP_ERRORS, OneLineParser, init, startup_problem, without_ros_args  # noqa: E402
 
 _STOP = object()
@@ -283,6 +284,12 @@ def main(args: list[str] | None = None) -> int:
         opts = parse_args(without_ros_args("recorder", argv))
     except SystemExit as exc:
         return int(exc.code or 0)
+    opts.output = opts.output or f"rosbag2_{datetime.now().strftime('%Y_%m_%d-%H_%M_%S')}"
+    try:  # before DDS starts and anything subscribes
+        check_output_dir(opts.output, "-o", empty=True)
+    except RockerBogieError as exc:
+        print(f"recorder: error: {exc}", file=sys.stderr)
+        return 2
     stop = threading.Event()
     if not init("recorder", argv, signal_handler_options=SignalHandlerOptions.NO):
         return 2
