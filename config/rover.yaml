@@ -51,12 +51,12 @@ motor:
   gear_ratio: 246.0
   gear_efficiency: 0.6                # gearhead max efficiency (4 stages)
   # The voltage at which the rover drives at the thesis' 16 cm/s on flat ground (closed form
-  # of the motor steady state with the rolling resistance below; see README).
+  # of the motor steady state with the rolling resistance below; see docs/model.md).
   nominal_voltage_v: 9.5
   # Pole pairs for the ERPM a VESC reports: a brushed DC motor counts as one pole pair.
   pole_pairs: 1
 
-# CAN motor controllers (VESC or ODrive; see README "CAN backends") and their emulator.
+# CAN motor controllers (VESC or ODrive; see docs/can.md) and their emulator.
 can:
   supply_voltage_v: 24.0              # battery: the controllers' bus voltage (24 V winding)
   min_bus_voltage_v: 12.0             # below it a CAN backend faults: the 12 V command limit is out of reach

@@ -103,7 +103,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def add_command(sub: Any) -> None:
     p = sub.add_parser("can-emulator", help="emulate the rover's VESC or ODrive controllers on a CAN bus",
                        description="Emulate the rover's motor controllers on a python-can bus, driven by the "
-                                   "bond-graph plant; control and fault injection on stdin (see README).")
+                                   "bond-graph plant; control and fault injection on stdin (see docs/can.md).")
     add_arguments(p)
     p.set_defaults(func=_cmd)
 

@@ -1,6 +1,6 @@
 """Settling: the pose in which the rover rests on a terrain, every wheel touching if it can.
 
-The rule (also in the README):
+The rule (also in docs/model.md, "Model choices"):
 
 1. The rear wheel C is lowered vertically at the given x onto the terrain (the upper envelope
    of the profile dilated by r).
