@@ -2,7 +2,7 @@
 # Both run `make setup` first, which is idempotent (scripts/setup.sh).
 VENV := .venv
 
-.PHONY: setup run test clean
+.PHONY: setup run test bench clean
 
 setup:
 	@bash scripts/setup.sh
@@ -12,6 +12,9 @@ run: setup
 
 test: setup
 	@bash scripts/test.sh
+
+bench: setup
+	@bash scripts/bench.sh
 
 clean:
 	rm -rf build $(VENV) .pytest_cache .mypy_cache .ruff_cache *.egg-info

@@ -11,8 +11,7 @@ cli=.venv/bin/rocker-bogie
 DURATION=${DURATION:-30}
 echo "== live demo: plant + controller, ${DURATION} s (plots in out/demo; bag and its analysis in runs/<date-time>/) =="
 if [ "$(id -u)" = 0 ] && unshare --net true 2>/dev/null; then
-  unshare --net -- sh -c 'ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec "$@"' \
-    sh .venv/bin/python -m rocker_bogie_sim.ros.demo --duration "$DURATION" --out out/demo --backend "${BACKEND:-sim}" \
+  scripts/netns.sh .venv/bin/python scripts/demo.py --duration "$DURATION" --out out/demo --backend "${BACKEND:-sim}" \
     $([ "${RECORD:-1}" = 0 ] && echo --no-record || echo --record "runs/$(date +%Y%m%d-%H%M%S)")
 else
   echo "(skipped: DDS must run in a loopback-only network namespace, which needs root and unshare --net)"

@@ -13,8 +13,7 @@ echo "[test] mypy"
 mypy
 echo "[test] pytest"
 if [ "$(id -u)" = 0 ] && unshare --net true 2>/dev/null; then
-  exec unshare --net -- sh -c 'ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec "$@"' \
-    sh python -m pytest "$@"
+  exec scripts/netns.sh python -m pytest "$@"
 else
   echo "[test] no loopback-only network namespace (needs root and unshare --net): skipping tests marked dds" >&2
   exec python -m pytest -m "not dds" "$@"

@@ -1,7 +1,7 @@
 """Every ``rocker-bogie`` command: ``--help`` works, and a bad value of each numeric option is one line, exit 2.
 
 The numeric options are found in the parser itself (their argparse type), so an option added
-without a range in :data:`rocker_bogie_sim.cli_ranges.RANGES` fails here.
+without a range in :data:`rocker_bogie_sim.cli.ranges.RANGES` fails here.
 """
 
 from __future__ import annotations
@@ -12,8 +12,9 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
-from rocker_bogie_sim.cli import _finite, build_parser, main
-from rocker_bogie_sim.cli_ranges import RANGES, Range
+from rocker_bogie_sim.cli import build_parser, main
+from rocker_bogie_sim.cli.common import finite
+from rocker_bogie_sim.cli.ranges import RANGES, Range
 
 from .conftest import REPO, VENV
 
@@ -31,7 +32,7 @@ def subparsers() -> dict[str, argparse.ArgumentParser]:
 def numeric_options(parser: argparse.ArgumentParser) -> list[str]:
     """Options parsed as numbers: by their type, or by a numeric default (a custom parser such as int(s, 0))."""
     return [a.option_strings[-1] for a in parser._actions if a.option_strings and (
-        a.type in (int, float, _finite)
+        a.type in (int, float, finite)
         or getattr(a.type, "__name__", "") in a.option_strings  # hal/can_cli.py's range-checked parsers
         or (a.type is not None and isinstance(a.default, (int, float)) and not isinstance(a.default, bool)))]
 

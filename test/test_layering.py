@@ -53,7 +53,7 @@ ROS_ONLY = ("rclpy", "rocker_bogie_msgs", "std_msgs", "sensor_msgs", "nav_msgs",
 
 
 @pytest.mark.parametrize("path", sorted((PACKAGE / "hal").rglob("*.py")) + sorted((PACKAGE / "analysis").rglob("*.py"))
-                         + sorted((PACKAGE / "bag").rglob("*.py")) + [PACKAGE / "cli_bag.py"],
+                         + sorted((PACKAGE / "bag").rglob("*.py")) + sorted((PACKAGE / "cli").rglob("*.py")),
                          ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_hal_and_analysis_import_no_ros(path: Path):
     bad = [name for name in absolute_imports(path) if name in ROS_ONLY]
@@ -61,7 +61,7 @@ def test_hal_and_analysis_import_no_ros(path: Path):
 
 
 def test_analyze_and_simulate_bag_load_no_ros():
-    code = ("import sys, rocker_bogie_sim.cli_bag, rocker_bogie_sim.analysis.report, "
+    code = ("import sys, rocker_bogie_sim.cli.bag, rocker_bogie_sim.analysis.report, "
             "rocker_bogie_sim.analysis.run_data, "
             "rocker_bogie_sim.bag.offline, rocker_bogie_sim.bag.reader, rocker_bogie_sim.bag.writer; "
             f"bad = [m for m in sys.modules if m.split('.')[0] in {ROS_ONLY!r}]; "

@@ -70,7 +70,12 @@ def test_registered_in_the_rocker_bogie_command(capsys):
 @pytest.mark.dds
 @pytest.mark.skipif(not only_loopback(), reason="udp_multicast needs the loopback-only namespace")
 def test_bench_loses_no_frame():
-    from rocker_bogie_sim.hal.bench_can import run
+    import importlib.util
 
-    r = run("vesc", 1.0, 100.0)
+    path = REPO / "scripts" / "bench_can.py"
+    spec = importlib.util.spec_from_file_location("bench_can", path)
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    r = bench.run("vesc", 1.0, 100.0)
     assert r["sent"] >= 6 * 3 * 90 and r["lost"] == 0 and r["bad_frames"] == 0

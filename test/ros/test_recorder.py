@@ -304,7 +304,8 @@ def test_benchmark_short_run_loses_nothing(tmp_path):
     """The benchmark's correctness checks on 5 s (joint_states 1 kHz + 100 Hz topics); no timing asserted."""
     import sys
 
-    p = subprocess.run([sys.executable, "-m", "rocker_bogie_sim.ros.bench_recorder", "--duration-s", "5",
+    script = Path(__file__).resolve().parents[2] / "scripts" / "bench_recorder.py"
+    p = subprocess.run([sys.executable, str(script), "--duration-s", "5",
                         "--keep", str(tmp_path)], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "no drops, every message in the bag in order" in p.stdout, p.stdout

@@ -1,6 +1,6 @@
 """Benchmark: six emulated controllers streaming feedback at 100 Hz over udp_multicast to the backends.
 
-``python -m rocker_bogie_sim.hal.bench_can [--protocol vesc|odrive] [--duration S]``
+``python scripts/bench_can.py [--protocol vesc|odrive] [--duration S]``
 
 The emulator runs as its own process (``can-emulator`` with six ids: both sides of the rover) and
 streams every cyclic frame at ``--rate-hz``; this process runs two backends (ids 1-3 and 4-6), each
@@ -28,7 +28,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, cast
 
-NAMESPACE_SH = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec \"$@\""
+NETNS = Path(__file__).resolve().parent / "netns.sh"
 GROUP = "239.74.163.20"
 TIMEOUT_S = 0.2  # the backends' feedback timeout (the default)
 PAUSE_S = 0.1  # feedback paused around the window: frames in flight arrive, no timeout fires
@@ -45,8 +45,7 @@ def _reexec_in_namespace(argv: Sequence[str]) -> int:
         print("bench_can: udp_multicast must run in a loopback-only network namespace; run as root "
               "(it re-runs itself under `unshare --net`) or inside one", file=sys.stderr)
         return 2
-    cmd = ["unshare", "--net", "--", "sh", "-c", NAMESPACE_SH, "sh", sys.executable, "-m",
-           "rocker_bogie_sim.hal.bench_can", *argv]
+    cmd = [str(NETNS), sys.executable, str(Path(__file__).resolve()), *argv]
     return subprocess.call(cmd)
 
 
@@ -112,9 +111,9 @@ def _fault_latency(emu: _Emulator, backends: list[Any], kind: str) -> float:
 def run(protocol: str, duration_s: float, rate_hz: float) -> dict[str, Any]:
     import psutil  # type: ignore[import-untyped]
 
-    from ..physics.params import load_params
-    from .can_backend import CanBackend
-    from .registry import create_backend
+    from rocker_bogie_sim.hal.can_backend import CanBackend
+    from rocker_bogie_sim.hal.registry import create_backend
+    from rocker_bogie_sim.physics.params import load_params
 
     params = load_params()
     ids = [1, 2, 3, 4, 5, 6]
@@ -165,7 +164,7 @@ def run(protocol: str, duration_s: float, rate_hz: float) -> dict[str, Any]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(prog="python -m rocker_bogie_sim.hal.bench_can",
+    parser = argparse.ArgumentParser(prog="scripts/bench_can.py",
                                      description="Six emulated CAN controllers streaming to the backends.")
     parser.add_argument("--protocol", choices=("vesc", "odrive"), default="vesc")
     parser.add_argument("--duration", type=float, default=10.0, help="measured window (s), default 10")

@@ -10,8 +10,8 @@ from typing import Any
 BAG_SUFFIXES = (".mcap", ".db3")
 
 
-def add_commands(sub: Any) -> None:
-    an = sub.add_parser("analyze", help="plots, CSVs and summary.json of a bag or a simulate folder",
+def add_commands(sub: Any, config: argparse.ArgumentParser) -> None:
+    an = sub.add_parser("analyze", parents=[config], help="plots, CSVs and summary.json of a bag or a simulate folder",
                         description="Read a rosbag2 bag (MCAP or sqlite3, a bag folder, a run folder holding one "
                                     "bag, or a .mcap/.db3 file) or a `simulate` output folder and write: plots "
                                     "(wheel and CoM paths, speed, contact forces, motor currents and voltages, "
@@ -22,7 +22,6 @@ def add_commands(sub: Any) -> None:
                                                  "beside it, NAME-analysis, or analysis/ beside a folder named bag)")
     an.add_argument("--compare", metavar="OTHER", help="another bag or simulate folder: overlaid plots")
     an.add_argument("--terrain", metavar="SPEC", help="terrain to draw (default: the one the run names, else flat)")
-    an.add_argument("--config", metavar="FILE", help="rover YAML (default: the packaged config/rover.yaml)")
     an.set_defaults(func=cmd_analyze)
 
     ri = sub.add_parser("reindex", help="make a bag a killed recorder left (or a damaged one) readable by every tool",
@@ -38,7 +37,7 @@ def add_commands(sub: Any) -> None:
 def _load(path: str, params: Any, what: str) -> Any:
     from tqdm import tqdm
 
-    from .analysis.run_data import load_run
+    from ..analysis.run_data import load_run
 
     bar = tqdm(total=0, desc=f"read {what}", unit="B", unit_scale=True, file=sys.stderr, disable=None,
                leave=False)
@@ -64,9 +63,9 @@ def default_out(src: Path, run: Any) -> Path:
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
-    from .analysis.report import analyze
-    from .paths import check_input, check_output_dir
-    from .physics.params import load_params
+    from ..analysis.report import analyze
+    from ..paths import check_input, check_output_dir
+    from ..physics.params import load_params
 
     check_input(args.run, "", BAG_SUFFIXES)  # never opens it: a FIFO cannot block
     if args.compare:
@@ -109,7 +108,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_reindex(args: argparse.Namespace) -> int:
-    from .bag.repair import reindex
+    from ..bag.repair import reindex
 
     res = reindex(args.bag)
     if not res.rewritten:

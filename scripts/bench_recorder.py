@@ -1,6 +1,6 @@
 """Benchmark of the recorder: joint_states at 1 kHz plus the other plant topics at 100 Hz.
 
-    python -m rocker_bogie_sim.ros.bench_recorder [--duration-s 300] [--storage mcap] [--keep DIR]
+    python scripts/bench_recorder.py [--duration-s 300] [--storage mcap] [--keep DIR]
 
 Starts ``recorder`` as its own process and publishes from this one, paced by a 1 ms timer
 (whatever is due is published, so the counts are exact): joint_states at 1 kHz; odom,
@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from . import ensure_ament_environment
+from rocker_bogie_sim.ros import ensure_ament_environment
 
 ensure_ament_environment()
 
@@ -34,8 +34,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rocker_bogie_msgs.msg import ContactForces, MotorStates, PlantStatus, WheelContact, WheelVoltages  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from ..bag.reader import read_bag  # noqa: E402
-from .spin import interrupt  # noqa: E402
+from rocker_bogie_sim.bag.reader import read_bag  # noqa: E402
+from rocker_bogie_sim.ros.spin import interrupt  # noqa: E402
 
 WHEELS = ["front", "middle", "rear"]
 JOINTS = ["rocker", "bogie", "wheel_front", "wheel_middle", "wheel_rear"]

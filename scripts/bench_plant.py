@@ -1,6 +1,6 @@
 """Benchmark of the plant node at 1 kHz physics and 100 Hz publishing, measured in one run.
 
-    python -m rocker_bogie_sim.ros.bench_plant [--seconds 60]
+    python scripts/bench_plant.py [--seconds 60]
 
 Starts ``plant`` as a process, drives it with the nominal voltage and prints: the CPU share
 of one core (from /proc), the tick jitter (deviation of the tick interval from the 10 ms
@@ -18,7 +18,7 @@ import sys
 import time
 from typing import Any
 
-from . import ensure_ament_environment
+from rocker_bogie_sim.ros import ensure_ament_environment
 
 ensure_ament_environment()
 

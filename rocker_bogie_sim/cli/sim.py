@@ -16,12 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from .errors import RockerBogieError
-from .paths import check_output_dir, check_output_file
-from .physics.params import WHEELS, RoverParams, load_params
-from .physics.rover_model import build_graph, build_model
-from .physics.scenario import Scenario, load_scenario, scenario_names
-from .physics.simulate import (
+from ..errors import RockerBogieError
+from ..paths import check_output_dir, check_output_file
+from ..physics.bondgraph.dot import to_dot
+from ..physics.params import WHEELS, RoverParams, load_params
+from ..physics.rover_model import build_graph, build_model
+from ..physics.scenario import Scenario, load_scenario, scenario_names
+from ..physics.simulate import (
     COLUMNS,
     DEFAULT_METHOD,
     MAX_STEP_S,
@@ -32,11 +33,11 @@ from .physics.simulate import (
     stall_time,
     start_state,
 )
-from .physics.terrain import parse_terrain
+from ..physics.terrain import parse_terrain
 
 
-def add_commands(sub: Any, finite: Any) -> None:
-    sim = sub.add_parser("simulate", help="run the bond-graph plant on a scenario or terrain",
+def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None:
+    sim = sub.add_parser("simulate", parents=[config], help="run the bond-graph plant on a scenario or terrain",
                          description="Run the bond-graph plant offline (adaptive stiff solver) and write "
                                      "trajectory.csv, summary.json and plots to DIR.")
     sim.add_argument("scenario", nargs="?", help=f"scenario name ({', '.join(scenario_names())}) or YAML path")
@@ -44,7 +45,6 @@ def add_commands(sub: Any, finite: Any) -> None:
     sim.add_argument("--duration", type=finite, metavar="S", help="simulated time (s)")
     sim.add_argument("--voltage", type=finite, metavar="V", help="constant voltage on every motor (V)")
     sim.add_argument("--friction", type=finite, metavar="MU", help="ground friction coefficient (overrides config)")
-    sim.add_argument("--config", metavar="FILE", help="rover YAML (default: the packaged config/rover.yaml)")
     sim.add_argument("--out", metavar="DIR", default="out", help="output folder (default: out)")
     sim.add_argument("--gif", action="store_true", help="also write animation.gif")
     sim.add_argument("--method", choices=METHODS, default=None,
@@ -55,17 +55,15 @@ def add_commands(sub: Any, finite: Any) -> None:
     sim.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="storage of --bag (mcap)")
     sim.set_defaults(func=cmd_simulate)
 
-    gr = sub.add_parser("graph", help="draw the rover's bond graph (Graphviz DOT)",
+    gr = sub.add_parser("graph", parents=[config], help="draw the rover's bond graph (Graphviz DOT)",
                         description="Write the rover's bond graph as DOT, and render it with Graphviz' dot "
                                     "when the file name ends in .svg or .png.")
     gr.add_argument("--out", required=True, metavar="FILE", help="FILE.svg, FILE.png or FILE.dot")
-    gr.add_argument("--config", metavar="FILE", help="rover YAML")
     gr.set_defaults(func=cmd_graph)
 
-    be = sub.add_parser("bench", help="real-time factors of the offline solver and the 1 kHz stepper",
+    be = sub.add_parser("bench", parents=[config], help="real-time factors of the offline solver and the 1 kHz stepper",
                         description="Real-time factor (simulated s per wall s, measured in this run) of the "
                                     "offline simulation of each scenario and of the fixed-step stepper at 1 kHz.")
-    be.add_argument("--config", metavar="FILE", help="rover YAML")
     be.add_argument("--stepper-seconds", type=finite, default=5.0, metavar="S", help="stepper run length (s)")
     be.add_argument("--max-step", type=finite, default=MAX_STEP_S, metavar="S",
                     help=f"longest integrator step (s; default {MAX_STEP_S}, as the simulate command)")
@@ -76,7 +74,7 @@ def add_commands(sub: Any, finite: Any) -> None:
 
 def _params(args: argparse.Namespace) -> RoverParams:
     params = load_params(args.config)
-    if getattr(args, "friction", None) is not None:  # ranges: cli_ranges.RANGES
+    if getattr(args, "friction", None) is not None:  # ranges: cli.ranges.RANGES
         mu = args.friction
         params = dataclasses.replace(params, ground=dataclasses.replace(params.ground, friction_coefficient=mu))
     return params
@@ -154,7 +152,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     write_outputs(out, traj, summary)
     if args.bag:
         _write_bag(out / "bag", res, params, sc, summary, args.storage)
-    from .analysis.sim_plots import save_all
+    from ..analysis.sim_plots import save_all
 
     gif_bar = tqdm(total=1, desc="animation", unit="frame", file=sys.stderr, disable=None) if args.gif else None
 
@@ -185,7 +183,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def _write_bag(path: Path, res: Any, params: RoverParams, sc: Scenario, summary: dict[str, Any],
                storage: str) -> None:
-    from .bag.offline import write_offline_bag
+    from ..bag.offline import write_offline_bag
 
     if path.exists():
         shutil.rmtree(path)
@@ -203,32 +201,7 @@ def graph_dot(params: RoverParams) -> str:
     """The rover's bond graph in Graphviz DOT, causal strokes included, one cluster per sub-graph."""
     g = build_graph(params)
     g.assign_causality()
-    colors = {"Se": "#f6d365", "Sf": "#f6d365", "I": "#9ad0f5", "C": "#b5e7a0", "R": "#f7a8a8", "TF": "#dcdcdc",
-              "MTF": "#dcdcdc", "GY": "#e0c3fc", "0": "white", "1": "white"}
-    lines = ["digraph rover {", '  graph [rankdir=LR, fontname="Helvetica", fontsize=10, overlap=false];',
-             '  node [fontname="Helvetica", fontsize=9, style=filled, shape=box];', "  edge [arrowsize=0.6];"]
-    groups: dict[str, list[str]] = {}
-    for el in g.elements.values():
-        groups.setdefault(el.group or "other", []).append(el.name)
-    for grp, names in groups.items():
-        lines.append(f'  subgraph "cluster_{grp}" {{ label="{grp}"; color="#999999";')
-        for name in names:
-            el = g.elements[name]
-            shape = "circle" if el.kind in ("0", "1") else "box"
-            label = el.kind if el.kind in ("0", "1") else f"{el.kind}: {name}"
-            tip = el.doc.replace('"', "'")
-            lines.append(f'    "{name}" [label="{label}", shape={shape}, fillcolor="{colors[el.kind]}", '
-                         f'tooltip="{tip}"];')
-        lines.append("  }")
-    for b in g.bonds:
-        # Half arrow: power direction. Causal stroke (tee) at the end where the effort acts.
-        stroke_at_head = b.effort_from == b.src
-        attrs = ["arrowhead=lnormal" + ("tee" if stroke_at_head else "")]
-        if not stroke_at_head:
-            attrs += ["dir=both", "arrowtail=tee"]
-        lines.append(f'  "{b.src}" -> "{b.dst}" [{", ".join(attrs)}, tooltip="{b.name}"];')
-    lines.append("}")
-    return "\n".join(lines) + "\n"
+    return to_dot(g, "rover")
 
 
 def cmd_graph(args: argparse.Namespace) -> int:

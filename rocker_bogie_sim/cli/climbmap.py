@@ -10,16 +10,17 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .errors import RockerBogieError
-from .paths import check_output_dir
-from .physics.climbmap import KINDS, climb_map, parse_range
-from .physics.params import load_params
+from ..errors import RockerBogieError
+from ..paths import check_output_dir
+from ..physics.climbmap import KINDS, climb_map, parse_range
+from ..physics.params import load_params
 
 CSV_COLUMNS = ("height_m", "friction", "outcome", "wheel", "stall_time_s", "final_x_rear_m", "distance_m", "error")
 
 
-def add_command(sub: Any, finite: Any) -> None:
-    cm = sub.add_parser("climbmap", help="outcome of a step or ditch crossing over heights and frictions",
+def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None:
+    cm = sub.add_parser("climbmap", parents=[config],
+                        help="outcome of a step or ditch crossing over heights and frictions",
                         description="One offline run per (height, friction) cell, on a process pool: crossed, "
                                     "stalled (with the wheel that holds the rover), unfinished or error. Writes "
                                     "climbmap.csv, climbmap.json and climbmap.png (the quasi-static limit of each "
@@ -33,7 +34,6 @@ def add_command(sub: Any, finite: Any) -> None:
     cm.add_argument("--width", type=finite, default=0.4, metavar="M", help="ditch width (m, default 0.4)")
     cm.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
                     help="processes (default: the number of cores)")
-    cm.add_argument("--config", metavar="FILE", help="rover YAML")
     cm.add_argument("--out", metavar="DIR", default="out/climbmap", help="output folder (default: out/climbmap)")
     cm.set_defaults(func=cmd_climbmap)
 
@@ -75,7 +75,7 @@ def cmd_climbmap(args: argparse.Namespace) -> int:
                "quasi_static_limits": {k: list(v) for k, v in cmap.limits.items()},
                "counts": counts}
     (out / "climbmap.json").write_text(json.dumps(summary, indent=2) + "\n")
-    from .analysis.climbmap_plot import save_climb_map
+    from ..analysis.climbmap_plot import save_climb_map
 
     save_climb_map(cmap, out / "climbmap.png")
     print(f"climb map ({cmap.kind}, {voltage:g} V): {len(cmap.cells)} runs: " +

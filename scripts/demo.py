@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from . import ensure_ament_environment
+from rocker_bogie_sim.ros import ensure_ament_environment
 
 ensure_ament_environment()
 
@@ -28,13 +28,13 @@ from nav_msgs.msg import Odometry  # noqa: E402
 from rocker_bogie_msgs.msg import ContactForces, MotorStates, PlantStatus  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from ..errors import RockerBogieError  # noqa: E402
-from ..physics.kinematics import points, pose_from_body  # noqa: E402
-from ..physics.params import default_config_path, load_params  # noqa: E402
-from ..physics.settle import settle  # noqa: E402
-from ..physics.simulate import COLUMNS  # noqa: E402
-from ..physics.terrain import parse_terrain  # noqa: E402
-from .spin import interrupt  # noqa: E402
+from rocker_bogie_sim.errors import RockerBogieError  # noqa: E402
+from rocker_bogie_sim.physics.kinematics import points, pose_from_body  # noqa: E402
+from rocker_bogie_sim.physics.params import default_config_path, load_params  # noqa: E402
+from rocker_bogie_sim.physics.settle import settle  # noqa: E402
+from rocker_bogie_sim.physics.simulate import COLUMNS  # noqa: E402
+from rocker_bogie_sim.physics.terrain import parse_terrain  # noqa: E402
+from rocker_bogie_sim.ros.spin import interrupt  # noqa: E402
 
 
 def default_terrain() -> str:
@@ -184,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         g = settle(params, terrain, 0.0).points["G"]
         origin = (float(g[0]), float(g[1]))
     traj = to_trajectory(rec.rows, params.geometry, origin)
-    from ..analysis.sim_plots import save_all
+    from rocker_bogie_sim.analysis.sim_plots import save_all
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -235,8 +235,8 @@ def stop_recorder(proc: subprocess.Popen[str]) -> None:
 
 
 def analyse_recording(record: Path, params: Any) -> int:
-    from ..analysis.report import analyze
-    from ..analysis.run_data import RunLoadError, load_run
+    from rocker_bogie_sim.analysis.report import analyze
+    from rocker_bogie_sim.analysis.run_data import RunLoadError, load_run
 
     try:
         run = load_run(record / "bag", params)

@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import RockerBogieError
-from .hal.can_cli import RANGES as CAN_RANGES
+from ..errors import RockerBogieError
+from ..hal.can_cli import RANGES as CAN_RANGES
 
 TERRAIN_EXTENT_M = 1.0e4
 """The terrain is defined for |x| <= this (physics/terrain.py)."""

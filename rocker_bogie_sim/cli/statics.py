@@ -1,8 +1,4 @@
-"""The ``rocker-bogie`` command: statics and climbing analysis (more subcommands follow).
-
-Bad input (unknown terrain, bad key or value, broken config, impossible geometry) prints one
-line naming the field or value and exits with status 2, without a traceback.
-"""
+"""``rocker-bogie statics`` and ``rocker-bogie climb``: the quasi-static force analysis."""
 
 from __future__ import annotations
 
@@ -10,80 +6,42 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
-from typing import Any, NoReturn
+from typing import Any
 
-from .errors import RockerBogieError
-from .physics.climb import WHEEL_KEYS, climb
-from .physics.params import POINTS, WHEEL_NAMES, WHEELS, RoverParams, load_params
-from .physics.settle import settle
-from .physics.statics import solve_statics
-from .physics.terrain import parse_terrain
+from ..physics.climb import WHEEL_KEYS, climb
+from ..physics.params import POINTS, WHEEL_NAMES, WHEELS, RoverParams, load_params
+from ..physics.settle import settle
+from ..physics.statics import solve_statics
+from ..physics.terrain import parse_terrain
 
-PROG = "rocker-bogie"
 CLIMB_TABLE_H_OVER_R = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _finite(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return value
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description="Planar rocker-bogie rover: statics, climbing, simulation.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    st = sub.add_parser("statics", help="settle the rover on a terrain and solve the quasi-static forces",
+def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None:
+    st = sub.add_parser("statics", parents=[config],
+                        help="settle the rover on a terrain and solve the quasi-static forces",
                         description="Settle the rover with its rear wheel at X on a terrain and solve the "
                                     "optimal-traction quasi-static contact forces.")
     st.add_argument("--terrain", required=True, metavar="SPEC",
                     help="flat | slope:angle=30,start=1.0 | step:height=0.1,start=1.0 | "
                          "ditch:depth=0.1,width=0.4,start=1.0 | profile:PATH.csv (deg, m)")
-    st.add_argument("--x-rear", required=True, type=_finite, metavar="X", help="rear wheel centre x (m)")
-    st.add_argument("--config", metavar="FILE", help="rover YAML (default: the packaged config/rover.yaml)")
-    st.add_argument("--fx", type=_finite, default=0.0, metavar="N", help="external force along X at the CoM (N)")
-    st.add_argument("--fy", type=_finite, default=0.0, metavar="N", help="external force along Y at the CoM (N)")
-    st.add_argument("--moment", type=_finite, default=0.0, metavar="NM", help="external moment at the CoM (N m)")
+    st.add_argument("--x-rear", required=True, type=finite, metavar="X", help="rear wheel centre x (m)")
+    st.add_argument("--fx", type=finite, default=0.0, metavar="N", help="external force along X at the CoM (N)")
+    st.add_argument("--fy", type=finite, default=0.0, metavar="N", help="external force along Y at the CoM (N)")
+    st.add_argument("--moment", type=finite, default=0.0, metavar="NM", help="external moment at the CoM (N m)")
     st.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     st.add_argument("--plot", metavar="FILE", help="also draw the pose and the forces to FILE (.png, .svg, .pdf)")
     st.set_defaults(func=_cmd_statics)
 
-    cl = sub.add_parser("climb", help="minimum friction coefficient to climb a step",
+    cl = sub.add_parser("climb", parents=[config], help="minimum friction coefficient to climb a step",
                         description="Minimum friction coefficient with which a wheel climbs a step of height H "
                                     "quasi-statically. Without --height: a table over H/r = 0.25 ... 2.0.")
-    cl.add_argument("--height", type=_finite, metavar="H", help="step height (m)")
+    cl.add_argument("--height", type=finite, metavar="H", help="step height (m)")
     cl.add_argument("--wheel", choices=list(WHEEL_KEYS), help="climbing wheel (default: front; all three "
                                                               "in the table)")
     cl.add_argument("--points", type=int, default=40, metavar="N", help="points along the climbing path (40)")
-    cl.add_argument("--config", metavar="FILE", help="rover YAML (default: the packaged config/rover.yaml)")
     cl.add_argument("--json", action="store_true", help="print JSON instead of a table")
     cl.set_defaults(func=_cmd_climb)
-    from .cli_sim import add_commands
-
-    add_commands(sub, _finite)
-    from .cli_climbmap import add_command as add_climbmap
-
-    add_climbmap(sub, _finite)
-    from .hal.can_cli import add_command as add_can_emulator
-
-    add_can_emulator(sub)
-    from .cli_bag import add_commands as add_bag_commands
-
-    add_bag_commands(sub)
-    from .cli_ranges import document
-
-    document(sub)
-    return parser
 
 
 def _round(value: float | None, digits: int = 9) -> float | None:
@@ -97,7 +55,7 @@ def statics_report(params: RoverParams, terrain_spec: str, x_rear_m: float, fx_n
     settled = settle(params, terrain, x_rear_m)
     result = solve_statics(params, settled, fx_n, fy_n, moment_nm)
     if plot_path is not None:
-        from .analysis.pose_plot import save_pose_figure
+        from ..analysis.pose_plot import save_pose_figure
 
         _check_plot_path(plot_path)
         save_pose_figure(plot_path, params, terrain, settled, result)
@@ -120,7 +78,7 @@ def statics_report(params: RoverParams, terrain_spec: str, x_rear_m: float, fx_n
 
 
 def _check_plot_path(path: str) -> None:
-    from .paths import check_output_file
+    from ..paths import check_output_file
 
     check_output_file(path, "--plot", (".png", ".svg", ".pdf"))
 
@@ -205,22 +163,3 @@ def _cmd_climb(args: argparse.Namespace) -> int:
         if row["reason"]:
             print(f"  note: H = {row['height']:.4f} m, {row['wheel']}: {row['reason']}")
     return 0
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        from .cli_ranges import check
-
-        check(args.command, args)
-        return int(args.func(args))
-    except RockerBogieError as exc:
-        print(f"{PROG} {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:
-        return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
