@@ -7,13 +7,12 @@ so a field another engineer adds to a ``.msg`` is in the bag without a change he
 
 from __future__ import annotations
 
-import os
-import sys
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 from ..errors import RockerBogieError
+from ..prefix import search_prefixes
 
 MSGS_PACKAGE = "rocker_bogie_msgs"
 
@@ -34,12 +33,6 @@ class BagTypeError(RockerBogieError):
     """A message type cannot be found or registered."""
 
 
-def _prefixes() -> list[Path]:
-    out = [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
-    out.append(Path(sys.prefix))
-    return out
-
-
 def source_msg_dir() -> Path:
     """rocker_bogie_msgs/msg in the source tree this package was imported from."""
     return Path(__file__).resolve().parents[2] / MSGS_PACKAGE / "msg"
@@ -47,7 +40,7 @@ def source_msg_dir() -> Path:
 
 def msg_dirs(package: str) -> list[Path]:
     """Folders that may hold ``package``'s .msg files, installed ones first."""
-    dirs = [p / "share" / package / "msg" for p in _prefixes()]
+    dirs = [p / "share" / package / "msg" for p in search_prefixes()]
     if package == MSGS_PACKAGE:
         dirs.append(source_msg_dir())
     return dirs

@@ -6,7 +6,6 @@ Every error names the field (``geometry.pivot_K``) and what is allowed, in one l
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..prefix import install_prefixes
 from .loader import clip, load_yaml, show
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent.parent / "config" / "rover.yaml"
@@ -333,13 +333,8 @@ def load_params(path: str | Path | None = None) -> RoverParams:
 
 def config_file(rel: Path | str) -> Path:
     """``config/<rel>`` of the source tree, else the one installed in share/rocker_bogie_sim/config."""
-    here = Path(__file__).resolve()
-    # <prefix>/lib/python3.X/site-packages/rocker_bogie_sim/physics/params.py
     share = Path("share") / "rocker_bogie_sim" / "config" / rel
-    candidates = [DEFAULT_CONFIG.parent / rel]
-    if len(here.parents) > 5:
-        candidates.append(here.parents[5] / share)
-    candidates.append(Path(sys.prefix) / share)
+    candidates = [DEFAULT_CONFIG.parent / rel] + [prefix / share for prefix in install_prefixes()]
     for candidate in candidates:
         if candidate.is_file():
             return candidate

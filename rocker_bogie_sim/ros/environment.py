@@ -3,21 +3,16 @@
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
+
+from ..prefix import install_prefixes
 
 _MARKER = Path("share") / "ament_index" / "resource_index" / "packages"
 
 
 def candidate_prefixes() -> list[Path]:
     """Install prefixes that may hold an ament index: this package's own, then Python's."""
-    here = Path(__file__).resolve()
-    out = []
-    # <prefix>/lib/python3.X/site-packages/rocker_bogie_sim/ros/environment.py
-    if len(here.parents) > 5 and here.parents[3].name.startswith("python"):
-        out.append(here.parents[5])
-    out.append(Path(sys.prefix))
-    return out
+    return install_prefixes()
 
 
 def ensure_ament_environment() -> list[str]:
