@@ -234,7 +234,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     methods = [DEFAULT_METHOD, "lsoda"] if flat_model.native is not None else ["lsoda"]
     repeat = args.repeat
     print(f"offline simulation, rtol 1e-6, atol 1e-9 (momenta 1e-7 in C), max step {1e3 * args.max_step:g} ms, "
-          f"{flat_model.backend} right-hand side; "
+          f"{flat_model.engine} right-hand side; "
           f"real-time factor = simulated s / wall s (and / CPU s of the thread), best of {repeat} (lsoda: 1) runs, "
           "model built and start state settled beforehand:")
     for name in scenario_names():
@@ -267,7 +267,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     for _ in range(n // 10):  # ten steps per call, as the node does at 100 Hz publishing and 1 kHz physics
         stepper.advance(10, u)
     wall = time.perf_counter() - t0
-    print(f"fixed-step stepper at 1 kHz (flat, {model.backend} backend): {n} steps in {wall:.2f} s: "
+    print(f"fixed-step stepper at 1 kHz (flat, {model.engine} engine): {n} steps in {wall:.2f} s: "
           f"{n * 1e-3 / wall:.1f}x real time, {1e6 * wall / n:.2f} us per step")
     py = build_model(params, parse_terrain("flat"), native=False)
     slow = Stepper(py, start_state(py, 0.0), 1e-3)
@@ -276,7 +276,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     for _ in range(m_py):
         slow.step(u)
     wall_py = time.perf_counter() - t0
-    print(f"fixed-step stepper at 1 kHz (flat, python backend): {m_py} steps in {wall_py:.2f} s: "
+    print(f"fixed-step stepper at 1 kHz (flat, python engine): {m_py} steps in {wall_py:.2f} s: "
           f"{m_py * 1e-3 / wall_py:.1f}x real time; C / Python speed ratio {(wall_py / m_py) / (wall / n):.1f}x")
     if not math.isfinite(float(stepper.x.sum())):
         raise RockerBogieError("the stepper blew up during the benchmark")

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from types import TracebackType
 from typing import TYPE_CHECKING, Any, ClassVar
 
+from ..physics.params import WHEEL_ORDER
 from .errors import BackendFault, LifecycleError
 
 if TYPE_CHECKING:
@@ -31,7 +32,6 @@ if TYPE_CHECKING:
     from ..physics.plant import Snapshot
 
 N_WHEELS = 3
-WHEEL_ORDER = ("front", "middle", "rear")  # the order of write() and read().wheels
 
 
 class State(enum.Enum):

@@ -43,7 +43,10 @@ def backend_class(name: str) -> type[Backend]:
     if name not in table:
         raise UnknownBackendError(f"backend '{name}' is unknown; available: {', '.join(sorted(table))}")
     module, _, cls = table[name].partition(":")
-    found: type[Backend] = getattr(importlib.import_module(module), cls)
+    try:
+        found: type[Backend] = getattr(importlib.import_module(module), cls)
+    except (ImportError, AttributeError) as exc:
+        raise UnknownBackendError(f"backend '{name}' ({table[name]}) cannot be loaded: {exc}") from exc
     return found
 
 

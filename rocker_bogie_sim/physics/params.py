@@ -22,6 +22,8 @@ DEFAULT_CONFIG = Path(__file__).resolve().parent.parent.parent / "config" / "rov
 WHEELS = ("A", "B", "C")
 """Wheel keys: A front, B middle, C rear (thesis notation)."""
 WHEEL_NAMES = {"A": "front", "B": "middle", "C": "rear"}
+WHEEL_ORDER = tuple(WHEEL_NAMES[w] for w in WHEELS)
+"""The wheels by name, front to rear: the order of every per-wheel list in messages and backends."""
 POINTS = ("A", "B", "C", "K", "D", "G")
 
 

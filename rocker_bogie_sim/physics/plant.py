@@ -12,12 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .motor import reflected_inertia_kg_m2, wheel_torque_nm
-from .params import WHEEL_NAMES, WHEELS, RoverParams
+from .params import WHEEL_ORDER as WHEEL_ORDER  # re-exported: the nodes take it from here
+from .params import WHEELS, RoverParams
 from .rover_model import build_model
 from .simulate import Stepper, start_state
 from .terrain import Terrain
 
-WHEEL_ORDER = tuple(WHEEL_NAMES[w] for w in WHEELS)  # ("front", "middle", "rear")
 JOINTS = ("rocker", "bogie", "wheel_front", "wheel_middle", "wheel_rear")
 
 

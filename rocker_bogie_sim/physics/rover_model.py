@@ -169,7 +169,7 @@ def terrain_segments(terrain: Terrain) -> np.ndarray:
 class RoverModel:
     """The compiled rover model and the indices a simulator needs.
 
-    ``rhs`` is the C backend when a C compiler is available (``backend == "c"``), else the
+    ``rhs`` is the C engine when a C compiler is available (``engine == "c"``), else the
     generated Python; both come from the same equations.
     """
 
@@ -179,7 +179,7 @@ class RoverModel:
     native: NativeModel | None = None
 
     @property
-    def backend(self) -> str:
+    def engine(self) -> str:
         return "c" if self.native is not None else "python"
 
     @property
@@ -368,7 +368,7 @@ def _signals(params: RoverParams) -> list[Assign]:
 def build_model(params: RoverParams, terrain: Terrain, native: bool | None = None) -> RoverModel:
     """Assemble, assign causality and generate the rover's equations for a terrain.
 
-    ``native``: compile the C backend (default: yes unless ROCKER_BOGIE_NATIVE=0); it falls
+    ``native``: compile the C engine (default: yes unless ROCKER_BOGIE_NATIVE=0); it falls
     back to Python when no C compiler works.
     """
     g = build_graph(params)

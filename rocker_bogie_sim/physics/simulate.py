@@ -1,10 +1,10 @@
 """Running the rover model: an adaptive stiff solver offline, a fixed-step stepper in real time.
 
 Both integrate the same generated ``f(t, x, u)`` (:mod:`.rover_model`). The offline runner
-uses, with the C backend, an adaptive Rosenbrock method in C (``rbs_ros`` in
+uses, with the C engine, an adaptive Rosenbrock method in C (``rbs_ros`` in
 :mod:`.bondgraph.native`: RODAS4 by default, a finite-difference Jacobian per step, error
 control on rtol/atol, samples from a cubic Hermite interpolant, the blow-up checks at each
-sample), many steps per call; ``method="lsoda"`` (and the Python backend) uses
+sample), many steps per call; ``method="lsoda"`` (and the Python engine) uses
 ``scipy.integrate.solve_ivp`` (LSODA, stiff/non-stiff switching) instead. The real-time
 :class:`Stepper` takes fixed steps with a semi-implicit (symplectic) Euler method: momenta
 first, linearly implicit on their stiff diagonal rates (the motor's R/L, the traction
@@ -60,10 +60,6 @@ NATIVE_CHUNK_CALL_BUDGET = 400_000
 FALLBACK_DT_S = 2.5e-4
 MAX_PENETRATION_M = 0.05
 """A wheel sunk deeper than this into the ground means the integration has blown up."""
-
-
-class BlowUpError(RockerBogieError):
-    """The integration produced NaN or an unphysical penetration."""
 
 
 @dataclass
@@ -127,7 +123,7 @@ class Stepper:
         self._t_arr = np.zeros(1)
 
     def advance(self, n: int, u: np.ndarray) -> None:
-        """``n`` steps with inputs u held: in C when the model has a native backend."""
+        """``n`` steps with inputs u held: in C when the model has the C engine."""
         native = self.model.native
         if native is None:
             for _ in range(n):
@@ -225,7 +221,7 @@ def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float]
     ``voltage`` is a constant (V, every motor) or a function of t giving (u_A, u_B, u_C);
     the C integrator interpolates a function linearly between the sample times.
     ``method``: one of :data:`METHODS`; default the C RODAS4 when the model has the C
-    backend, else LSODA. ``x0``: the start state (default: :func:`start_state` at
+    engine, else LSODA. ``x0``: the start state (default: :func:`start_state` at
     ``x_rear_m``). ``max_step_s``: the longest step either method takes (a guard against
     stepping over a short contact; most of a steady run's steps are this long). A blow-up
     stops the run; the samples up to it are kept and the message is in ``error``. So does a
@@ -244,7 +240,7 @@ def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float]
     if method not in METHODS:
         raise RockerBogieError(f"unknown method '{method}': use one of {', '.join(METHODS)}")
     if method != "lsoda" and model.native is None:
-        raise RockerBogieError(f"method '{method}' needs the C backend (no C compiler): use method 'lsoda'")
+        raise RockerBogieError(f"method '{method}' needs the C engine (no C compiler): use method 'lsoda'")
     x0 = start_state(model, x_rear_m) if x0 is None else np.array(x0, dtype=float)
     if callable(voltage):
         volts: Callable[[float], np.ndarray] = voltage

@@ -227,3 +227,19 @@ def test_a_backend_from_an_entry_point_is_found_and_built(tmp_path):
     assert p.returncode == 0, p.stderr
     # The entry point adds a name; it cannot replace a built-in one.
     assert p.stdout.split() == ["extra_backend:FlatOnly", "rocker_bogie_sim.hal.sim:SimBackend", "FlatOnly", "closed"]
+
+
+def test_a_registered_backend_that_cannot_be_loaded_is_named(monkeypatch):
+    from rocker_bogie_sim.hal import registry
+    from rocker_bogie_sim.hal.errors import UnknownBackendError
+
+    monkeypatch.setitem(registry.BUILTIN, "broken", "rocker_bogie_sim.hal.sim:NoSuchClass")
+    with pytest.raises(UnknownBackendError, match="broken"):
+        registry.backend_class("broken")
+
+
+def test_project_errors_share_one_root():
+    from rocker_bogie_sim.errors import RockerBogieError
+    from rocker_bogie_sim.hal.emulator import EmulatorError
+
+    assert issubclass(EmulatorError, RockerBogieError)

@@ -1,4 +1,4 @@
-"""The C backend computes exactly what the generated Python computes (same equations)."""
+"""The C engine computes exactly what the generated Python computes (same equations)."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ PARAMS = load_params()
                          ids=lambda t: t.spec)
 def test_c_and_python_right_hand_sides_agree(terrain):
     model = build_model(PARAMS, terrain)
-    assert model.backend == "c"
+    assert model.engine == "c"
     x0 = start_state(model, 0.0)
     rng = np.random.default_rng(7)
     spread = {"x_G": 0.4, "y_G": 0.05, "rho": 0.3, "psi": 0.3}

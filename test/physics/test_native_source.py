@@ -133,10 +133,10 @@ def test_a_failing_compiler_falls_back_to_python_and_warns_once_with_its_message
     monkeypatch.setattr(native, "_warned", False)
     with pytest.warns(RuntimeWarning, match=r"(?s)bad-cc failed .*exit status 1.*Python.*no such flag -Wnope"):
         model = build_model(load_params(), flat())
-    assert model.backend == "python"
+    assert model.engine == "python"
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert build_model(load_params(), step(0.1, 1.0)).backend == "python"  # not reported again
+        assert build_model(load_params(), step(0.1, 1.0)).engine == "python"  # not reported again
     assert not list(tmp_path.glob("rocker_bogie_sim/*.so"))
 
 
@@ -175,7 +175,7 @@ def test_the_installed_package_ships_its_c_files(tmp_path: Path):
     code = ("import rocker_bogie_sim, sys; from rocker_bogie_sim.physics.params import load_params; "
             "from rocker_bogie_sim.physics.rover_model import build_model; "
             "from rocker_bogie_sim.physics.terrain import flat; "
-            "print(rocker_bogie_sim.__file__); print(build_model(load_params(), flat()).backend)")
+            "print(rocker_bogie_sim.__file__); print(build_model(load_params(), flat()).engine)")
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "CC")}
     env["XDG_CACHE_HOME"] = str(tmp_path)  # compiled anew, from the installed files
     p = subprocess.run([str(VENV / "bin" / "python"), "-W", "error::RuntimeWarning", "-c", code],

@@ -15,12 +15,13 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from .. import can_odrive
+from ..errors import HalError
 
 if TYPE_CHECKING:
     from ...physics.params import RoverParams
 
 
-class EmulatorError(ValueError):
+class EmulatorError(HalError, ValueError):
     """A bad emulator option or control command (one line, names it)."""
 
 

@@ -1,14 +1,14 @@
 """The same generated equations as C, compiled with the system C compiler and loaded by ctypes.
 
 The C source is produced from the very sequence of assignments that makes the Python source
-(:func:`c_source`), so the two backends compute the same thing; a test compares them. A
+(:func:`c_source`), so the two engines compute the same thing; a test compares them. A
 fixed-step loop (:func:`NativeModel.steps`) runs the real-time stepper in C as well, and an
 adaptive Rosenbrock integrator (:func:`NativeModel.ros`, C function ``rbs_ros``) the offline
 runs: RODAS4 (or RODAS3), a forward-difference Jacobian at every step (columns grouped by the
 equations' structure, :func:`jacobian_structure`), the stage systems solved with the integrator
 rows (x' = p / m) eliminated, error control on rtol/atol (RMS norm, step rejection), and the
 samples from a cubic Hermite interpolant with their probes and blow-up checks, many steps per
-call. Without a C compiler everything still runs on the Python backend.
+call. Without a C compiler everything still runs on the Python engine.
 
 Like a compiler toolchain, in two steps. :func:`c_source` writes one translation unit: the fixed
 C, kept as files in ``c/`` (``rbs.h``: the interface; ``rbs_steps.c``, ``rbs_ros.c``: the
