@@ -21,18 +21,16 @@ from rocker_bogie_sim.ros import ensure_ament_environment
 
 ensure_ament_environment()
 
-import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from geometry_msgs.msg import Twist  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rocker_bogie_msgs.msg import ContactForces, MotorStates, PlantStatus  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
+from rocker_bogie_sim.analysis.run_data import trajectory_from_messages  # noqa: E402
 from rocker_bogie_sim.errors import RockerBogieError  # noqa: E402
-from rocker_bogie_sim.physics.kinematics import points, pose_from_body  # noqa: E402
 from rocker_bogie_sim.physics.params import default_config_path, load_params  # noqa: E402
 from rocker_bogie_sim.physics.settle import settle  # noqa: E402
-from rocker_bogie_sim.physics.simulate import COLUMNS  # noqa: E402
 from rocker_bogie_sim.physics.terrain import parse_terrain  # noqa: E402
 from rocker_bogie_sim.ros.spin import interrupt  # noqa: E402
 
@@ -42,51 +40,19 @@ def default_terrain() -> str:
 
 
 class Recorder:
+    """Every message of the four topics the plots need (joined on their stamps afterwards)."""
+
     def __init__(self, node: Any) -> None:
-        self.joint: Any = None
-        self.contact: Any = None
-        self.motor: Any = None
+        self.odom: list[Any] = []
+        self.joints: list[Any] = []
+        self.contacts: list[Any] = []
+        self.motors: list[Any] = []
         self.status: Any = None
-        self.rows: list[tuple[Any, ...]] = []
-        node.create_subscription(JointState, "joint_states", lambda m: setattr(self, "joint", m), 10)
-        node.create_subscription(ContactForces, "contact_forces", lambda m: setattr(self, "contact", m), 10)
-        node.create_subscription(MotorStates, "motor_states", lambda m: setattr(self, "motor", m), 10)
+        node.create_subscription(JointState, "joint_states", self.joints.append, 10)
+        node.create_subscription(ContactForces, "contact_forces", self.contacts.append, 10)
+        node.create_subscription(MotorStates, "motor_states", self.motors.append, 10)
         node.create_subscription(PlantStatus, "plant_status", lambda m: setattr(self, "status", m), 10)
-        node.create_subscription(Odometry, "odom", self._on_odom, 10)
-
-    def _on_odom(self, m: Odometry) -> None:
-        if self.joint is None or self.contact is None or self.motor is None:
-            return
-        self.rows.append((m, self.joint, self.contact, self.motor))
-
-
-def to_trajectory(rows: list[tuple[Any, ...]], geom: Any,
-                  origin_m: tuple[float, float] = (0.0, 0.0)) -> dict[str, np.ndarray]:
-    """The recorded messages as the trajectory columns of ``rocker-bogie simulate``.
-
-    ``origin_m``: where the odometry's origin lies on the terrain (a hardware backend's odometry
-    starts at 0 at the start pose; the sim backend's is in terrain coordinates already)."""
-    cols: dict[str, list[float]] = {c: [] for c in COLUMNS}
-    t0 = rows[0][0].header.stamp.sec + rows[0][0].header.stamp.nanosec * 1e-9
-    for odom, joint, contact, motor in rows:
-        t = odom.header.stamp.sec + odom.header.stamp.nanosec * 1e-9 - t0
-        rho, beta = float(joint.position[0]), float(joint.position[1])
-        x_g, y_g = origin_m[0] + odom.pose.pose.position.x, origin_m[1] + odom.pose.pose.position.z
-        pts = points(geom, pose_from_body(geom, x_g, y_g, rho, beta))
-        c, s = math.cos(rho), math.sin(rho)
-        vx, vz = odom.twist.twist.linear.x, odom.twist.twist.linear.z
-        v_world = (c * vx - s * vz, s * vx + c * vz)
-        vals = {"t": t, "v_G": math.copysign(math.hypot(*v_world), v_world[0]), "rho": rho, "beta": beta, "phi": rho}
-        for name in ("A", "B", "C", "G"):
-            vals[f"x_{name}"], vals[f"y_{name}"] = float(pts[name][0]), float(pts[name][1])
-        for j, w in enumerate(("A", "B", "C")):
-            vals[f"omega_{w}"] = float(joint.velocity[2 + j])
-            vals[f"i_{w}"] = float(motor.current[j])
-            vals[f"N_{w}"] = float(contact.wheels[j].normal_force)
-            vals[f"T_{w}"] = float(contact.wheels[j].tangential_force)
-        for key in COLUMNS:
-            cols[key].append(vals[key])
-    return {k: np.array(v) for k, v in cols.items()}
+        node.create_subscription(Odometry, "odom", self.odom.append, 10)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -140,9 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"demo: plant + controller{via} on {terrain.spec}, driving at {args.speed:g} m/s for {args.duration:g} s")
     try:
         start = time.monotonic()
-        while not rec.rows and time.monotonic() - start < 60.0:
+        while not rec.odom and time.monotonic() - start < 60.0:
             rclpy.spin_once(node, timeout_sec=0.05)
-        if not rec.rows:
+        if not rec.odom:
             print("demo: error: the plant did not start (no odometry within 60 s)", file=sys.stderr)
             return 1
         t_start = time.monotonic()
@@ -153,8 +119,8 @@ def main(argv: list[str] | None = None) -> int:
                 pub.publish(drive)
                 last_cmd = now
             rclpy.spin_once(node, timeout_sec=0.01)
-            if now - last_print >= (0.5 if tty else 5.0) and rec.rows:
-                odom = rec.rows[-1][0]
+            if now - last_print >= (0.5 if tty else 5.0) and rec.odom:
+                odom = rec.odom[-1]
                 st = rec.status
                 line = (f"t_sim {st.sim_time if st else 0.0:7.2f} s | x {odom.pose.pose.position.x:6.3f} m | "
                         f"v {100 * odom.twist.twist.linear.x:5.1f} cm/s | rtf {st.real_time_factor if st else 0:4.2f}")
@@ -183,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.backend != "sim":  # wheel odometry starts at 0: put it at the emulated rover's start pose
         g = settle(params, terrain, 0.0).points["G"]
         origin = (float(g[0]), float(g[1]))
-    traj = to_trajectory(rec.rows, params.geometry, origin)
+    traj, _ = trajectory_from_messages(rec.odom, rec.joints, rec.contacts, rec.motors, params, origin)
     from rocker_bogie_sim.analysis.sim_plots import save_all
 
     out = Path(args.out)

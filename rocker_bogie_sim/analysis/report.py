@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..physics.params import WHEEL_NAMES, WHEELS, RoverParams
-from ..physics.simulate import detect_events, stall_time
+from ..physics.simulate import detect_events, motion_summary
 from ..physics.terrain import Terrain, parse_terrain
 from .run_data import RunData
 from .sim_plots import COLORS, STYLES, _draw_ground, _pyplot, _save, save_all
@@ -66,7 +66,8 @@ def summary(run: RunData, params: RoverParams, terrain: Terrain) -> dict[str, An
         "voltage_v": s_in.get("voltage_v"),
         "friction_coefficient": s_in.get("friction_coefficient", params.ground.friction_coefficient),
         "duration_s": None, "distance_m": None, "mean_speed_m_s": None, "final_x_G": None,
-        "stalled": None, "stall_time": None, "events": s_in.get("events", []), "error": s_in.get("error"),
+        "stalled": None, "stall_time": None, "stalled_wheel": None, "events": s_in.get("events", []),
+        "error": s_in.get("error"),
         "real_time_factor": s_in.get("real_time_factor"),
     }
     for k in ("voltage_v", "friction_coefficient", "real_time_factor"):
@@ -76,11 +77,8 @@ def summary(run: RunData, params: RoverParams, terrain: Terrain) -> dict[str, An
             except ValueError:
                 pass
     if traj is not None and len(traj["t"]):
-        dur = float(traj["t"][-1])
-        dist = float(traj["x_G"][-1] - traj["x_G"][0])
-        st = stall_time(traj)
-        out.update({"duration_s": dur, "distance_m": dist, "mean_speed_m_s": dist / max(dur, 1e-12),
-                    "final_x_G": float(traj["x_G"][-1]), "stalled": st is not None, "stall_time": st})
+        alpha = {w: run.extra[f"alpha_{w}"] for w in WHEELS} if "alpha_A" in run.extra else None
+        out.update(motion_summary(traj, alpha))
         if run.kind == "bag" and "alpha_A" in run.extra:
             out["events"] = detect_events(traj, run.extra)
         if out["voltage_v"] is None and "volt_A" in run.extra:

@@ -107,9 +107,13 @@ def flatten(msg: Any, prefix: str = "", out: dict[str, Any] | None = None) -> di
 
 
 def trajectory_from_messages(odom: list[Any], joints: list[Any], contacts: list[Any], motors: list[Any],
-                             params: RoverParams) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+                             params: RoverParams, origin_m: tuple[float, float] = (0.0, 0.0)
+                             ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """The simulate columns (and slip, contact angles, voltages, torques) from the plant's topics,
-    joined on their header stamps (the plant stamps the four topics of a tick alike)."""
+    joined on their header stamps (the plant stamps the four topics of a tick alike).
+
+    ``origin_m``: where the odometry's origin lies on the terrain (a hardware backend's odometry
+    starts at 0 at the start pose; the sim backend's is in terrain coordinates already)."""
     by_stamp = [{_stamp(m): m for m in msgs} for msgs in (joints, contacts, motors)]
     geom = params.geometry
     cols: dict[str, list[float]] = {c: [] for c in COLUMNS}
@@ -125,7 +129,7 @@ def trajectory_from_messages(odom: list[Any], joints: list[Any], contacts: list[
         if t0 is None:
             t0 = st
         rho, beta = float(joint.position[0]), float(joint.position[1])
-        x_g, y_g = od.pose.pose.position.x, od.pose.pose.position.z
+        x_g, y_g = origin_m[0] + od.pose.pose.position.x, origin_m[1] + od.pose.pose.position.z
         pts = points(geom, pose_from_body(geom, x_g, y_g, rho, beta))
         c, s = math.cos(rho), math.sin(rho)
         vx, vz = od.twist.twist.linear.x, od.twist.twist.linear.z

@@ -15,17 +15,10 @@ import numpy as np
 
 from ..physics.kinematics import Pose, points
 from ..physics.params import WHEEL_NAMES, WHEELS, RoverParams
+from ..physics.simulate import COLUMNS
 from ..physics.terrain import Terrain
 
-TRAJECTORY_KEYS = (
-    "t",
-    "x_A", "y_A", "x_B", "y_B", "x_C", "y_C", "x_G", "y_G",
-    "v_G",
-    "rho", "beta", "phi",
-    "omega_A", "omega_B", "omega_C",
-    "i_A", "i_B", "i_C",
-    "N_A", "N_B", "N_C", "T_A", "T_B", "T_C",
-)
+TRAJECTORY_KEYS = COLUMNS
 """Keys a trajectory must have (extra keys are ignored)."""
 
 EVENT_KEYS = ("time", "wheel", "what")

@@ -28,9 +28,8 @@ from ..physics.simulate import (
     MAX_STEP_S,
     METHODS,
     Stepper,
-    held_wheel,
+    motion_summary,
     run_offline,
-    stall_time,
     start_state,
 )
 from ..physics.terrain import parse_terrain
@@ -134,16 +133,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         bar.close()
     wall = time.perf_counter() - wall
     traj = res.traj
-    st = stall_time(traj)
-    held = held_wheel(traj, {w: res.extra[f"alphaN_{w}"] for w in WHEELS}, st) if st is not None else None
+    motion = motion_summary(traj, {w: res.extra[f"alphaN_{w}"] for w in WHEELS})
+    st, held = motion["stall_time"], motion["stalled_wheel"]
     summary = {
         "scenario": sc.name, "terrain": sc.terrain.spec, "voltage_v": sc.voltage_v,
         "friction_coefficient": params.ground.friction_coefficient,
-        "duration_s": float(traj["t"][-1]),
-        "distance_m": float(traj["x_G"][-1] - traj["x_G"][0]),
-        "mean_speed_m_s": float((traj["x_G"][-1] - traj["x_G"][0]) / max(traj["t"][-1], 1e-12)),
-        "final_x_G": float(traj["x_G"][-1]),
-        "stalled": st is not None, "stall_time": st, "stalled_wheel": held,
+        **motion,
         "events": res.events,
         "error": res.error or None,
         "real_time_factor": float(traj["t"][-1] / wall) if wall > 0 else None,

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .events import Event
 from .motor import reflected_inertia_kg_m2
 from .params import WHEEL_NAMES, WHEELS, RoverParams
 from .rover_model import RoverModel
@@ -68,7 +69,7 @@ class Stop:
 
     index: int
     message: str
-    events: list[dict[str, object]] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)
 
 
 class Guard:

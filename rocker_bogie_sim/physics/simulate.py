@@ -23,6 +23,7 @@ from scipy.integrate import solve_ivp
 from ..errors import RockerBogieError
 from .bondgraph.native import METHODS as NATIVE_METHODS
 from .bondgraph.native import geometry_dependencies, jacobian_structure
+from .events import Event
 from .guards import CHECK_INTERVAL_S, Guard
 from .motor import reflected_inertia_kg_m2
 from .params import WHEELS, RoverParams
@@ -68,7 +69,7 @@ class RunResult:
     extra: dict[str, np.ndarray]  # probes: power, energy, slip, penetration, alpha
     error: str = ""  # non-empty when the run stopped early (blow-up)
     rhs_calls: int = 0
-    events: list[dict[str, object]] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)
     fallback_chunks: int = 0  # chunks the offline runner had to integrate with the fixed-step stepper
     method: str = ""  # the offline integrator that ran ("rodas4", "lsoda", ...)
     steps: int = 0  # accepted steps (C integrator)
@@ -515,7 +516,7 @@ def _debounced_reference(flags: np.ndarray, hold: int) -> np.ndarray:
 
 
 def detect_events(traj: dict[str, np.ndarray], extra: dict[str, np.ndarray], angle_deg: float = 5.0,
-                  hold_s: float = 0.05) -> list[dict[str, object]]:
+                  hold_s: float = 0.05) -> list[Event]:
     """Events per wheel: meets an obstacle / tops it (contact angle leaves / regains its starting
     value by ``angle_deg``), leaves the ground / touches down (normal force to / from zero).
     A change counts when it lasts at least ``hold_s`` (contacts chatter at a face)."""
@@ -525,7 +526,7 @@ def detect_events(traj: dict[str, np.ndarray], extra: dict[str, np.ndarray], ang
     if len(t) < 2:
         return []
     hold = max(1, round(hold_s / max(float(np.median(np.diff(t))), 1e-9)))
-    events: list[dict[str, object]] = []
+    events: list[Event] = []
     thr = math.radians(angle_deg)
     for w in WHEELS:
         alpha = extra[f"alpha_{w}"]
@@ -538,7 +539,7 @@ def detect_events(traj: dict[str, np.ndarray], extra: dict[str, np.ndarray], ang
             found.append((k, 1, "touches down" if contact[k] else "leaves the ground"))
         for k, _, what in sorted(found):
             events.append({"time": float(t[k]), "wheel": WHEEL_NAMES[w], "what": what})
-    events.sort(key=lambda e: float(e["time"]))  # type: ignore[arg-type]
+    events.sort(key=lambda e: e["time"])
     return events
 
 
@@ -596,3 +597,15 @@ def held_wheel(traj: dict[str, np.ndarray], alpha_rad: dict[str, np.ndarray], t_
     med = float(np.median(list(mean.values())))
     w = max(WHEELS, key=lambda k: mean[k])
     return WHEEL_NAMES[w] if mean[w] - med > math.radians(HELD_ANGLE_DEG) else None
+
+
+def motion_summary(traj: dict[str, np.ndarray], alpha_rad: dict[str, np.ndarray] | None = None) -> dict[str, object]:
+    """The motion keys of summary.json: ``duration_s``, ``distance_m``, ``mean_speed_m_s``,
+    ``final_x_G``, ``stalled``, ``stall_time``, ``stalled_wheel`` (named from ``alpha_rad``, the
+    contact angle per wheel key, when given)."""
+    dur = float(traj["t"][-1])
+    dist = float(traj["x_G"][-1] - traj["x_G"][0])
+    st = stall_time(traj)
+    held = held_wheel(traj, alpha_rad, st) if st is not None and alpha_rad is not None else None
+    return {"duration_s": dur, "distance_m": dist, "mean_speed_m_s": dist / max(dur, 1e-12),
+            "final_x_G": float(traj["x_G"][-1]), "stalled": st is not None, "stall_time": st, "stalled_wheel": held}
