@@ -304,7 +304,7 @@ class PlantNode(Node):
         name = self._cfg["backend"]
         if self.simulated:
             plant = getattr(self.backend, "plant", None)
-            equations = f" ({plant.model.backend} equations)" if plant is not None else ""
+            equations = f" ({plant.model.engine} equations)" if plant is not None else ""
             where = f"terrain {self._cfg['terrain']}, physics {self._cfg['physics_rate_hz']:g} Hz"
         else:
             equations = ""
