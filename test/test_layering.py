@@ -35,7 +35,7 @@ def absolute_imports(path: Path) -> list[str]:
     return out
 
 
-@pytest.mark.parametrize("path", sorted((PACKAGE / "physics").glob("*.py")), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", sorted((PACKAGE / "physics").rglob("*.py")), ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_physics_sources_import_only_numpy_scipy_yaml(path: Path):
     bad = [name for name in absolute_imports(path) if name in FORBIDDEN]
     assert not bad, f"{path.name} imports {bad}"

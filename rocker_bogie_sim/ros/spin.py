@@ -22,7 +22,7 @@ from rclpy.utilities import remove_ros_args
 
 from ..errors import RockerBogieError
 
-STARTUP_ERRORS = (RockerBogieError, ValueError, ParameterException, NameValidationException, RCLError)
+STARTUP_ERRORS = (RockerBogieError, ParameterException, NameValidationException, RCLError)
 """What building a node raises on bad arguments or parameters."""
 
 

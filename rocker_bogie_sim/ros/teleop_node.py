@@ -26,6 +26,7 @@ import rclpy  # noqa: E402
 from geometry_msgs.msg import Twist  # noqa: E402
 from rclpy.executors import ExternalShutdownException  # noqa: E402
 
+from ..errors import ConfigError  # noqa: E402
 from .spin import STARTUP_ERRORS, init, node_arguments, startup_problem  # noqa: E402
 
 MOVES = {"i": 1.0, ",": -1.0, "k": 0.0, " ": 0.0}
@@ -37,12 +38,12 @@ LIMITS = {"speed": (0.0, 10.0), "key_timeout_s": (0.01, 60.0)}
 
 
 def parameter(node: rclpy.node.Node, name: str, default: float) -> float:
-    """A parameter of the teleop, a finite number in its range (else ValueError, one line)."""
+    """A parameter of the teleop, a finite number in its range (else ConfigError, one line)."""
     value = node.declare_parameter(name, default).value
     lo, hi = LIMITS[name]
     if isinstance(value, bool) or not isinstance(value, float | int) or not math.isfinite(value) \
             or not lo <= value <= hi:
-        raise ValueError(f"parameter '{name}' = {value!r} must be a number in [{lo:g}, {hi:g}]")
+        raise ConfigError(f"parameter '{name}' = {value!r} must be a number in [{lo:g}, {hi:g}]")
     return float(value)
 
 

@@ -36,9 +36,9 @@ motor voltage it applies, the feedback frames it emits; ``CONTROLLERS`` maps the
 """
 
 from .base import EmulatedController, EmulatorError, PlantWheel
-from .core import CONTROLLERS, FAULT_KINDS, PROTOCOLS, WHEELS, CanEmulator
+from .core import CONTROLLERS, FAULT_KINDS, PROTOCOLS, CanEmulator
 from .odrive import OdriveController
 from .vesc import VescController
 
-__all__ = ["CONTROLLERS", "FAULT_KINDS", "PROTOCOLS", "WHEELS", "CanEmulator", "EmulatedController", "EmulatorError",
+__all__ = ["CONTROLLERS", "FAULT_KINDS", "PROTOCOLS", "CanEmulator", "EmulatedController", "EmulatorError",
            "OdriveController", "PlantWheel", "VescController"]

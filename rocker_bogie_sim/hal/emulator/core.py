@@ -17,7 +17,7 @@ from typing import Any
 
 import can
 
-from ...physics.params import RoverParams
+from ...physics.params import WHEEL_ORDER, RoverParams
 from ...physics.plant import SimPlant
 from ...physics.terrain import Terrain, parse_terrain
 from .. import can_angle
@@ -30,7 +30,6 @@ from .vesc import VescController
 CONTROLLERS: dict[str, type[EmulatedController]] = {cls.PROTOCOL: cls for cls in (VescController, OdriveController)}
 PROTOCOLS = tuple(CONTROLLERS)
 FAULT_KINDS = ("silent", "no_heartbeat", "drop", "delay", "error", "undervoltage", "bus_off")
-WHEELS = ("front", "middle", "rear")
 
 
 @dataclass
@@ -94,8 +93,8 @@ class CanEmulator:
     def _targets(self, wheel: str) -> list[EmulatedController]:
         if wheel == "all":
             return self.controllers
-        if wheel in WHEELS:
-            return [c for c in self.controllers if c.wheel == WHEELS.index(wheel)]
+        if wheel in WHEEL_ORDER:
+            return [c for c in self.controllers if c.wheel == WHEEL_ORDER.index(wheel)]
         try:
             cid = int(wheel, 0)
         except ValueError:
