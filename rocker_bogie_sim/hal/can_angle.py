@@ -10,10 +10,11 @@ from __future__ import annotations
 import math
 import struct
 
+from ..params_schema import ANGLE_SENSOR_MAX_ID
 from .can_frames import FrameError, check_length
 
 SCALE_RAD = 1e-4
-MAX_ID = 0x7FF
+MAX_ID = ANGLE_SENSOR_MAX_ID
 _ANGLES = struct.Struct("<hh")
 
 

@@ -2,7 +2,8 @@
 
 * Options (keys exactly, as the plant node passes them): ``interface``, ``channel``, ``bitrate``,
   ``ids`` (one controller id per wheel, front, middle, rear), ``feedback_timeout_s`` (0.2),
-  ``angle_sensor_id`` (-1: none), ``send_rate_hz`` (the highest command rate).
+  ``angle_sensor_id`` (-1: none), ``send_rate_hz`` (the highest command rate); their defaults and
+  ranges are in ``rocker_bogie_sim.params_schema.CAN``.
 * Sending: only to the configured ids (anything else is refused before it reaches the bus); at most
   ``send_rate_hz`` command ticks a second (a token bucket two ticks deep; a command that has to wait
   goes out at the next ``update``); a failed send (``CanOperationError``, a full transmit buffer,
@@ -28,15 +29,15 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import can
 
+from .. import params_schema as schema
 from . import can_angle
 from .base import N_WHEELS, WHEEL_ORDER, Backend, Feedback, State, WheelFeedback
-from .can_bus import CAN_ERR_BUSOFF, FALLBACK_CHANNEL, open_bus
+from .can_bus import CAN_ERR_BUSOFF, open_bus
 from .can_frames import FrameError
 from .errors import BackendConfigError
 
-OPTION_KEYS = ("interface", "channel", "bitrate", "ids", "feedback_timeout_s", "angle_sensor_id", "send_rate_hz")
-DEFAULTS: dict[str, Any] = {"interface": "socketcan", "channel": FALLBACK_CHANNEL, "bitrate": 500000,
-                            "feedback_timeout_s": 0.2, "angle_sensor_id": -1, "send_rate_hz": 100.0}
+OPTION_KEYS = tuple(schema.CAN)
+DEFAULTS: dict[str, Any] = {name: o.default for name, o in schema.CAN.items() if name != "ids"}
 SEND_ATTEMPTS = 3  # a send that fails this many times in a row is a fault
 SEND_RETRY_PAUSE_S = 0.0005
 SEND_TIMEOUT_S = 0.002
@@ -61,19 +62,14 @@ class CanOptions:
     send_rate_hz: float = 100.0
 
 
-def _int(options: Mapping[str, Any], key: str, lo: int, hi: int) -> int:
+def _number(options: Mapping[str, Any], key: str) -> Any:
+    """The option's value, checked against its range in the schema (a whole number for an integer option)."""
+    o = schema.CAN[key]
     value = options[key]
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise BackendConfigError(f"option '{key}' must be a whole number {lo} ... {hi}, got {value!r}")
-    return value
-
-
-def _float(options: Mapping[str, Any], key: str, lo: float, hi: float) -> float:
-    value = options[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or not lo < value <= hi:
-        raise BackendConfigError(f"option '{key}' must be a number in ({lo}, {hi}], got {value!r}")
-    return float(value)
+    if not o.in_range(value):
+        kind = "a whole number" if o.integer else "a number"
+        raise BackendConfigError(f"option '{key}' must be {kind} in {schema.range_text(o)}, got {value!r}")
+    return value if o.integer else float(value)
 
 
 def _text(options: Mapping[str, Any], key: str) -> str:
@@ -104,11 +100,11 @@ def parse_options(options: Mapping[str, Any], max_id: int, what: str) -> CanOpti
     return CanOptions(
         interface=_text(merged, "interface"),
         channel=_text(merged, "channel"),
-        bitrate=_int(merged, "bitrate", 1000, 8_000_000),
+        bitrate=_number(merged, "bitrate"),
         ids=(int(ids[0]), int(ids[1]), int(ids[2])),
-        feedback_timeout_s=_float(merged, "feedback_timeout_s", 0.0, 60.0),
-        angle_sensor_id=_int(merged, "angle_sensor_id", -1, can_angle.MAX_ID),
-        send_rate_hz=_float(merged, "send_rate_hz", 0.0, 10000.0),
+        feedback_timeout_s=_number(merged, "feedback_timeout_s"),
+        angle_sensor_id=_number(merged, "angle_sensor_id"),
+        send_rate_hz=_number(merged, "send_rate_hz"),
     )
 
 

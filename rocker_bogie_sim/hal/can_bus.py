@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from ..params_schema import CAN
 from .errors import CommunicationError
 
 if TYPE_CHECKING:
@@ -15,7 +16,7 @@ if TYPE_CHECKING:
 
 DEFAULT_CHANNEL = {"udp_multicast": "239.74.163.2", "virtual": "rocker_bogie_can"}
 """The channel each software interface uses when none is given (the emulator's command line)."""
-FALLBACK_CHANNEL = "can0"  # any other interface (socketcan, ...)
+FALLBACK_CHANNEL: str = CAN["channel"].default  # any other interface (socketcan, ...)
 CAN_ERR_BUSOFF = 0x40  # SocketCAN error class bit in an error frame's id
 NO_BITRATE = ("virtual", "udp_multicast")  # interfaces that take no bitrate
 

@@ -17,15 +17,17 @@ import math
 from collections.abc import Callable
 from typing import Any, NoReturn
 
+from ..params_schema import CAN, bounds, describe
 from .can_bus import DEFAULT_CHANNEL
 
+CAN_ARGUMENTS = ("bitrate", "angle_sensor_id")
+"""The options whose range, default and help come from the CAN schema (``params_schema.CAN``)."""
 RANGES: dict[str, tuple[float, float]] = {
-    "--bitrate": (10000, 1000000),
+    **{"--" + name.replace("_", "-"): bounds(CAN[name]) for name in CAN_ARGUMENTS},
     "--feedback-rate-hz": (1.0, 1000.0),
     "--heartbeat-rate-hz": (0.1, 1000.0),
     "--x-rear": (-1000.0, 1000.0),
     "--duration": (0.001, 1e9),
-    "--angle-sensor-id": (-1, 0x7FF),
 }
 """The range of every numeric option (the emulator's loop runs at 1 kHz)."""
 
@@ -80,12 +82,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--interface", default="udp_multicast",
                    help="python-can interface: udp_multicast (across processes), virtual, socketcan, ...")
     p.add_argument("--channel", help=f"bus channel ({'; '.join(f'{i}: {c}' for i, c in DEFAULT_CHANNEL.items())})")
-    p.add_argument("--bitrate", type=_number("--bitrate", int), default=500000,
-                   help="bit/s for real interfaces (500000)")
-    p.add_argument("--ids", type=_ids, default=[1, 2, 3], metavar="A,B,C",
-                   help="controller ids, front, middle, rear (3, or 6 with the other side); default 1,2,3")
-    p.add_argument("--angle-sensor-id", type=_number("--angle-sensor-id", int), default=-1, metavar="ID",
-                   help="also emulate the suspension angle sensor on this 11-bit id (-1: none)")
+    for name in CAN_ARGUMENTS:
+        o = CAN[name]
+        flag = "--" + name.replace("_", "-")
+        p.add_argument(flag, type=_number(flag, int if o.integer else float), default=o.default,
+                       metavar="ID" if name.endswith("_id") else None, help=f"{describe(o)}; default {o.default}")
+    p.add_argument("--ids", type=_ids, default=list(CAN["ids"].default), metavar="A,B,C",
+                   help="controller ids, front, middle, rear (3, or 6 with the other side); default "
+                        + ",".join(str(i) for i in CAN["ids"].default))
     p.add_argument("--feedback-rate-hz", type=_number("--feedback-rate-hz"), default=100.0,
                    help="cyclic feedback rate (100)")
     p.add_argument("--heartbeat-rate-hz", type=_number("--heartbeat-rate-hz"), default=10.0,

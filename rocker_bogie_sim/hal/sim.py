@@ -18,6 +18,7 @@ import math
 from typing import TYPE_CHECKING, Any
 
 from ..errors import TerrainError
+from ..params_schema import PLANT, bounds
 from ..physics.plant import SimPlant
 from ..physics.terrain import Terrain, parse_terrain
 from .base import Backend, Feedback, State, WheelFeedback
@@ -35,6 +36,11 @@ def _number(options: dict[str, Any], key: str, default: float, lo: float, hi: fl
             or not lo <= value <= hi:
         raise BackendConfigError(f"sim option '{key}' = {value!r} must be a number in [{lo:g}, {hi:g}]")
     return float(value)
+
+
+def _option(options: dict[str, Any], key: str) -> float:
+    """An option that is also a plant node parameter: its default and range from the schema."""
+    return _number(options, key, PLANT[key].default, *bounds(PLANT[key]))
 
 
 class SimBackend(Backend):
@@ -69,8 +75,8 @@ class SimBackend(Backend):
         else:
             raise BackendConfigError(f"sim option 'terrain' = {spec!r} must be a terrain spec string")
         return cls(params, terrain,
-                   physics_rate_hz=_number(options, "physics_rate_hz", 1000.0, 100.0, 10000.0),
-                   x_rear_m=_number(options, "x_rear_m", 0.0, -1000.0, 1000.0),
+                   physics_rate_hz=_option(options, "physics_rate_hz"),
+                   x_rear_m=_option(options, "x_rear_m"),
                    supply_v=_number(options, "supply_v", params.motor.nominal_voltage_v, 0.0, 1000.0))
 
     @property

@@ -17,7 +17,6 @@ periods per tick, so a pause of the process does not wind them up.
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from typing import Any
@@ -37,6 +36,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rocker_bogie_msgs.msg import WheelVoltages  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
+from .. import params_schema as schema  # noqa: E402
 from ..errors import RockerBogieError  # noqa: E402
 from ..physics.params import load_params  # noqa: E402
 from ..physics.plant import WHEEL_ORDER  # noqa: E402
@@ -44,29 +44,20 @@ from .spin import run_node  # noqa: E402
 from .wheel_control import SpeedController  # noqa: E402
 
 WHEEL_JOINTS = tuple(f"wheel_{w}" for w in WHEEL_ORDER)
-PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
-    "rover_config": ("", ParameterDescriptor(description="rover YAML ('' = installed)", read_only=True)),
-    "rate_hz": (100.0, ParameterDescriptor(description="control rate (Hz)", read_only=True)),
-    "kp": (2.0, ParameterDescriptor(description="proportional gain (V per rad/s)")),
-    "ki": (20.0, ParameterDescriptor(description="integral gain (V per rad)")),
-    "voltage_limit": (12.0, ParameterDescriptor(description="output clamp (V)")),
-    "cmd_timeout_s": (0.5, ParameterDescriptor(description="0 target after this (s)")),
-    "joint_states_timeout_s": (0.5, ParameterDescriptor(description="0 V when no valid joint_states "
-                                                                    "came for this long (s)")),
-    "stamped": (False, ParameterDescriptor(description="cmd_vel is TwistStamped", read_only=True)),
-}
-MAX_RATE_HZ = 10000.0
-TUNABLE = ("kp", "ki", "voltage_limit", "cmd_timeout_s", "joint_states_timeout_s")
-"""Parameters that may change while the node runs (each a finite number >= 0)."""
+PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {  # typed by rclpy from the default
+    name: (o.default, ParameterDescriptor(description=schema.describe(o), read_only=o.read_only))
+    for name, o in schema.CONTROLLER.items()}
+MAX_RATE_HZ = schema.CONTROLLER_MAX_RATE_HZ
+TUNABLE = tuple(name for name, o in schema.CONTROLLER.items() if o.ranged and not o.read_only)
+"""Parameters that may change while the node runs (each a finite number in its range)."""
 
 
 def number_problem(name: str, value: Any) -> str | None:
     """Why a numeric controller parameter is refused (one line), or None."""
-    positive = name in ("rate_hz", "joint_states_timeout_s")
-    if isinstance(value, bool) or not isinstance(value, float | int) or not math.isfinite(value) or value < 0.0 \
-            or (positive and not value > 0.0) or (name == "rate_hz" and value > MAX_RATE_HZ):
-        need = f"in (0, {MAX_RATE_HZ:g}]" if name == "rate_hz" else "> 0" if positive else ">= 0"
-        return f"parameter '{name}' = {value!r} must be a finite number {need}"
+    o = schema.CONTROLLER[name]
+    if not o.in_range(value):
+        return f"parameter '{name}' = {value!r} must be a finite number {'in ' if o.hi is not None else ''}" \
+               f"{schema.range_text(o)}"
     return None
 
 
@@ -179,9 +170,8 @@ class ControllerNode(Node):
 
 def usage() -> str:
     """The --help text: what the node does and its parameters."""
-    lines = [f"  {name} ({default!r}{', fixed' if d.read_only else ''}): {d.description}"
-             for name, (default, d) in PARAMETERS.items()]
-    return (__doc__ or "").split("\n\n")[0] + "\n\nparameters (--ros-args -p NAME:=VALUE):\n" + "\n".join(lines)
+    return ((__doc__ or "").split("\n\n")[0] + "\n\nparameters (--ros-args -p NAME:=VALUE):\n"
+            + "\n".join(schema.usage_lines(schema.CONTROLLER)))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -75,6 +75,7 @@ try:  # tf2_msgs is not on PyPI: /tf is published on ROS installs that have it
 except ImportError:  # pragma: no cover - depends on the install
     TFMessage = None
 
+from .. import params_schema as schema  # noqa: E402
 from ..errors import RockerBogieError  # noqa: E402
 from ..hal import Backend, BackendFault, Feedback, HalError, State, available, backend_class  # noqa: E402
 from ..hal.estimate import (  # noqa: E402
@@ -90,88 +91,45 @@ from ..physics.plant import JOINTS, WHEEL_ORDER, Snapshot  # noqa: E402
 from .spin import run_node  # noqa: E402
 
 CATCH_UP_TICKS = 10
-CAN_OPTIONS = ("interface", "channel", "bitrate", "ids", "feedback_timeout_s", "angle_sensor_id", "send_rate_hz")
-"""The ``can.*`` parameters, passed by these names as the options of every hardware backend."""
-
 
 SIM_TIME_REFUSED = ("the plant is the clock (its timer runs on the wall clock; with real_time_factor != 1 it "
                     "publishes /clock for the other nodes)")
-FIXED_WHILE_RUNNING = ("physics_rate_hz", "publish_rate_hz", "x_rear_m", "real_time_factor")
+FIXED_WHILE_RUNNING = tuple(o.name for o in schema.PLANT.values() if o.fixed_while_running)
 
 
 class PlantConfigError(RockerBogieError):
     """A parameter of the plant node is invalid."""
 
 
-def _float_range(lo: float, hi: float, doc: str) -> ParameterDescriptor:
-    return ParameterDescriptor(description=doc, type=ParameterType.PARAMETER_DOUBLE,
-                               floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi, step=0.0)])
-
-
-def _int_range(lo: int, hi: int, doc: str) -> ParameterDescriptor:
-    return ParameterDescriptor(description=doc, type=ParameterType.PARAMETER_INTEGER, read_only=True,
-                               integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)])
-
-
-def _fixed(descriptor: ParameterDescriptor) -> ParameterDescriptor:
-    descriptor.read_only = True
-    return descriptor
+def descriptor(option: schema.Option) -> ParameterDescriptor:
+    """The ROS descriptor of a schema option: its type, description (with the unit), range, read-only flag."""
+    default = option.default
+    kind = (ParameterType.PARAMETER_STRING if isinstance(default, str) else
+            ParameterType.PARAMETER_BOOL if isinstance(default, bool) else
+            ParameterType.PARAMETER_INTEGER if isinstance(default, int) else
+            ParameterType.PARAMETER_DOUBLE if isinstance(default, float) else ParameterType.PARAMETER_INTEGER_ARRAY)
+    d = ParameterDescriptor(description=schema.describe(option), type=kind, read_only=option.read_only)
+    lo, hi = option.lo, option.hi
+    if lo is not None and hi is not None and option.integer:
+        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+    elif lo is not None and hi is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    return d
 
 
 PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
-    "rover_config": ("", ParameterDescriptor(description="rover YAML path ('' = the installed config/rover.yaml)",
-                                             type=ParameterType.PARAMETER_STRING, read_only=True)),
-    "terrain": ("flat", ParameterDescriptor(description="terrain spec: flat | slope:angle=30,start=1.0 | "
-                                                        "step:height=0.1,start=1.0 | ditch:... | profile:PATH.csv",
-                                            type=ParameterType.PARAMETER_STRING, read_only=True)),
-    "x_rear_m": (0.0, _float_range(-1000.0, 1000.0, "rear wheel x at the start and after reset (m)")),
-    "physics_rate_hz": (1000.0, _float_range(100.0, 10000.0, "fixed physics step rate (Hz)")),
-    "publish_rate_hz": (100.0, _float_range(1.0, 1000.0, "timer and publishing rate (Hz)")),
-    "command_timeout_s": (0.5, _float_range(0.01, 60.0, "watchdog: 0 V after this long without a command (s)")),
-    "voltage_limit": (12.0, _float_range(0.0, 48.0, "commands are clamped to +-voltage_limit (V)")),
-    "backend": ("sim", ParameterDescriptor(description="sim (bond-graph plant) | vesc | odrive | a backend of the "
-                                                       "rocker_bogie_sim.backends entry points",
-                                           type=ParameterType.PARAMETER_STRING, read_only=True)),
-    "real_time_factor": (1.0, _float_range(0.01, 100.0, "simulated s per wall s, fixed at start; != 1 publishes "
-                                                         "/clock")),
-    "command_queue_depth": (1, ParameterDescriptor(description="wheel_voltages subscription depth (reliable)",
-                                                   type=ParameterType.PARAMETER_INTEGER, read_only=True)),
-    # Hardware backends only (passed to them as options without the "can." prefix).
-    "can.interface": ("socketcan", ParameterDescriptor(description="python-can interface: socketcan | virtual | "
-                                                                   "udp_multicast | ...",
-                                                       type=ParameterType.PARAMETER_STRING, read_only=True)),
-    "can.channel": ("can0", ParameterDescriptor(description="python-can channel, e.g. can0",
-                                                type=ParameterType.PARAMETER_STRING, read_only=True)),
-    "can.bitrate": (500000, _int_range(10000, 1000000, "CAN bit rate (bit/s)")),
-    "can.ids": ([1, 2, 3], ParameterDescriptor(description="controller CAN ids of the front, middle and rear wheels",
-                                               type=ParameterType.PARAMETER_INTEGER_ARRAY, read_only=True)),
-    "can.feedback_timeout_s": (0.2, _fixed(_float_range(0.01, 10.0, "fault when a wheel's feedback is older (s)"))),
-    "can.angle_sensor_id": (-1, _int_range(-1, 0x1FFFFFFF, "CAN id of the rocker/bogie angle sensor (-1: none)")),
-    "can.send_rate_hz": (100.0, _fixed(_float_range(1.0, 1000.0, "rate at which commands are sent to the "
-                                                                 "controllers (Hz)"))),
-}
-_RANGE_CHECKED = {k for k, (_, d) in PARAMETERS.items() if d.floating_point_range or d.integer_range}
+    name: (option.default, descriptor(option)) for name, option in schema.PLANT.items()}
+_RANGE_CHECKED = {name for name, option in schema.PLANT.items() if option.ranged}
 
 
 def _out_of_range(name: str, shown: str) -> str:
-    descriptor = PARAMETERS[name][1]
-    if descriptor.integer_range:
-        irng = descriptor.integer_range[0]
-        return f"parameter '{name}' = {shown} is out of range [{irng.from_value}, {irng.to_value}]"
-    rng = descriptor.floating_point_range[0]
-    return f"parameter '{name}' = {shown} is out of range [{rng.from_value:g}, {rng.to_value:g}]"
+    return f"parameter '{name}' = {shown} is out of range {schema.range_text(schema.PLANT[name])}"
 
 
 def range_problem(name: str, value: Any) -> str | None:
     """Why a range-checked parameter value is refused (one line), or None."""
-    descriptor = PARAMETERS[name][1]
-    if descriptor.integer_range:
-        irng = descriptor.integer_range[0]
-        if isinstance(value, bool) or not isinstance(value, int) or not irng.from_value <= value <= irng.to_value:
-            return _out_of_range(name, repr(value))
-        return None
-    rng = descriptor.floating_point_range[0]
-    if not isinstance(value, float) or not math.isfinite(value) or not rng.from_value <= value <= rng.to_value:
+    o = schema.PLANT[name]
+    if not isinstance(value, int if o.integer else float) or not o.in_range(value):
         return _out_of_range(name, repr(value))
     return None
 
@@ -208,7 +166,7 @@ def backend_options(cfg: dict[str, Any], simulated: bool) -> dict[str, Any]:
     if simulated:
         return {"terrain": cfg["terrain"], "physics_rate_hz": cfg["physics_rate_hz"], "x_rear_m": cfg["x_rear_m"],
                 "supply_v": cfg["voltage_limit"]}
-    options = {key: cfg[f"can.{key}"] for key in CAN_OPTIONS}
+    options = {key: cfg[schema.CAN_PREFIX + key] for key in schema.CAN}
     options["ids"] = [int(v) for v in options["ids"]]
     return options
 
@@ -324,9 +282,6 @@ class PlantNode(Node):
         if c["publish_rate_hz"] > c["physics_rate_hz"]:
             raise PlantConfigError(f"parameter 'publish_rate_hz' = {c['publish_rate_hz']:g} must not exceed "
                                    f"physics_rate_hz = {c['physics_rate_hz']:g}")
-        if not isinstance(c["command_queue_depth"], int) or not 1 <= c["command_queue_depth"] <= 10000:
-            raise PlantConfigError(f"parameter 'command_queue_depth' = {c['command_queue_depth']!r} is out of range "
-                                   f"[1, 10000]")
         table = available()
         if c["backend"] not in table:
             raise PlantConfigError(f"parameter 'backend' = '{c['backend']}' is unknown; available: "
@@ -661,9 +616,8 @@ class PlantNode(Node):
 
 def usage() -> str:
     """The --help text: what the node does and its parameters."""
-    lines = [f"  {name} ({default!r}{', fixed' if d.read_only else ''}): {d.description}"
-             for name, (default, d) in PARAMETERS.items()]
-    return (__doc__ or "").split("\n\n")[0] + "\n\nparameters (--ros-args -p NAME:=VALUE):\n" + "\n".join(lines)
+    return ((__doc__ or "").split("\n\n")[0] + "\n\nparameters (--ros-args -p NAME:=VALUE):\n"
+            + "\n".join(schema.usage_lines(schema.PLANT)))
 
 
 def main(args: list[str] | None = None) -> int:
