@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import ast
 
+from rocker_bogie_sim.params_schema import PLANT
+
 from .conftest import REPO
 
 LAUNCH = REPO / "launch" / "rover.launch.py"
@@ -30,13 +32,12 @@ def test_launch_nodes_are_installed_executables():
 
 
 def test_launch_parameters_are_declared_by_the_plant():
-    text = (REPO / "rocker_bogie_sim" / "ros" / "plant_node.py").read_text()
     plant = next(c for c in _node_calls() if getattr(_kw(c, "executable"), "value", "") == "plant")
     overrides = [d for d in ast.walk(_kw(plant, "parameters")) if isinstance(d, ast.Dict)]
     keys = [k.value for d in overrides for k in d.keys if isinstance(k, ast.Constant)]
     assert keys, "the plant gets no parameter overrides"
     for key in keys:
-        assert f'"{key}"' in text, f"plant declares no parameter {key}"
+        assert key in PLANT, f"plant declares no parameter {key}"
 
 
 def test_launch_file_is_installed():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -53,11 +54,28 @@ ROS_ONLY = ("rclpy", "rocker_bogie_msgs", "std_msgs", "sensor_msgs", "nav_msgs",
 
 
 @pytest.mark.parametrize("path", sorted((PACKAGE / "hal").rglob("*.py")) + sorted((PACKAGE / "analysis").rglob("*.py"))
-                         + sorted((PACKAGE / "bag").rglob("*.py")) + sorted((PACKAGE / "cli").rglob("*.py")),
+                         + sorted((PACKAGE / "bag").rglob("*.py")) + sorted((PACKAGE / "cli").rglob("*.py"))
+                         + sorted((PACKAGE / "control").rglob("*.py")) + [PACKAGE / "params_schema.py"],
                          ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_hal_and_analysis_import_no_ros(path: Path):
     bad = [name for name in absolute_imports(path) if name in ROS_ONLY]
     assert not bad, f"{path.name} imports {bad}"
+
+
+def loaded_modules(*modules: str) -> list[str]:
+    """Every module a fresh interpreter holds after importing ``modules``."""
+    code = ("import importlib, json, sys; [importlib.import_module(m) for m in sys.argv[1:]]; "
+            "print(json.dumps(sorted(sys.modules)))")
+    p = subprocess.run([sys.executable, "-c", code, *modules], capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout)
+
+
+def test_the_plant_and_controller_cores_load_no_ros():
+    loaded = loaded_modules("rocker_bogie_sim.hal.plant_core", "rocker_bogie_sim.hal.checks",
+                            "rocker_bogie_sim.hal.outputs", "rocker_bogie_sim.hal.ticks",
+                            "rocker_bogie_sim.control.wheel", "rocker_bogie_sim.params_schema")
+    assert not [m for m in loaded if m.split(".")[0] in ROS_ONLY]
 
 
 def test_analyze_and_simulate_bag_load_no_ros():

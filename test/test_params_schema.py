@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import math
 import re
-import subprocess
-import sys
 from typing import Any
 
 import pytest
@@ -19,6 +17,7 @@ from rocker_bogie_sim.hal.can_cli import OneLineParser, add_arguments
 from rocker_bogie_sim.hal.errors import BackendConfigError
 
 from .conftest import REPO
+from .test_layering import loaded_modules
 
 ROS_OWN = {"use_sim_time"}  # parameters every ROS node has, not in the schema
 
@@ -133,8 +132,7 @@ def test_the_emulator_takes_its_can_arguments_from_the_schema(capsys):
 
 
 def test_the_schema_module_loads_nothing_else():
-    code = ("import sys, rocker_bogie_sim.params_schema as s; "
-            "bad = [m for m in sys.modules if m.startswith('rocker_bogie_sim.') and m != s.__name__"
-            " or m.split('.')[0] in ('rclpy', 'can', 'numpy')]; print(bad); sys.exit(1 if bad else 0)")
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=60)
-    assert p.returncode == 0, p.stdout + p.stderr
+    loaded = loaded_modules("rocker_bogie_sim.params_schema")
+    assert [m for m in loaded if m.startswith("rocker_bogie_sim")] == \
+        ["rocker_bogie_sim", "rocker_bogie_sim.params_schema"]
+    assert not [m for m in loaded if m.split(".")[0] in ("rclpy", "can", "numpy")]

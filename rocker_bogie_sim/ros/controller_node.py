@@ -6,7 +6,7 @@ the back-EMF feedforward k_e n omega* plus a PI correction on the measured wheel
 saturates (anti-windup). The planar model drives straight: a command with a non-zero
 angular.z is rejected with a warning. After ``cmd_timeout_s`` without cmd_vel the target is 0.
 
-Bad input never reaches the output (the rules are in ``wheel_control``): a non-finite cmd_vel
+Bad input never reaches the output (the rules are in ``control/wheel.py``): a non-finite cmd_vel
 is rejected (the last valid one stays, and times out); a joint_states with a non-finite wheel
 velocity is rejected and every wheel is held at 0 V until a valid one arrives, as
 when no valid joint_states came for ``joint_states_timeout_s``. Rejections are counted, warned
@@ -27,9 +27,8 @@ ensure_ament_environment()
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from geometry_msgs.msg import Twist, TwistStamped  # noqa: E402
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult  # noqa: E402
+from rcl_interfaces.msg import SetParametersResult  # noqa: E402
 from rclpy.clock import Clock, ClockType  # noqa: E402
-from rclpy.exceptions import ParameterException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -37,16 +36,16 @@ from rocker_bogie_msgs.msg import WheelVoltages  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from .. import params_schema as schema  # noqa: E402
+from ..control.wheel import SpeedController  # noqa: E402
 from ..errors import RockerBogieError  # noqa: E402
 from ..physics.params import load_params  # noqa: E402
 from ..physics.plant import WHEEL_ORDER  # noqa: E402
+from .parameters import declare_all, descriptor, usage  # noqa: E402
 from .spin import run_node  # noqa: E402
-from .wheel_control import SpeedController  # noqa: E402
 
 WHEEL_JOINTS = tuple(f"wheel_{w}" for w in WHEEL_ORDER)
-PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {  # typed by rclpy from the default
-    name: (o.default, ParameterDescriptor(description=schema.describe(o), read_only=o.read_only))
-    for name, o in schema.CONTROLLER.items()}
+PARAMETERS = {name: (o.default, descriptor(o, typed=False)) for name, o in schema.CONTROLLER.items()}
+"""Typed by rclpy from the default; the ranges are checked by number_problem."""
 MAX_RATE_HZ = schema.CONTROLLER_MAX_RATE_HZ
 TUNABLE = tuple(name for name, o in schema.CONTROLLER.items() if o.ranged and not o.read_only)
 """Parameters that may change while the node runs (each a finite number in its range)."""
@@ -64,13 +63,7 @@ def number_problem(name: str, value: Any) -> str | None:
 class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("controller")
-        g: dict[str, Any] = {}
-        for name, (default, descriptor) in PARAMETERS.items():
-            try:
-                g[name] = self.declare_parameter(name, default, descriptor).value
-            except ParameterException as exc:
-                text = str(exc.args[0]) if exc.args else str(exc)
-                raise RockerBogieError(f"parameter '{name}': {text.removesuffix(f': {name}')}") from None
+        g = declare_all(self, PARAMETERS, schema.CONTROLLER)
         for name in ("rate_hz", *TUNABLE):
             problem = number_problem(name, g[name])
             if problem is not None:
@@ -168,14 +161,8 @@ class ControllerNode(Node):
         self.pub.publish(WheelVoltages(names=list(WHEEL_ORDER), volts=[0.0] * len(WHEEL_ORDER)))
 
 
-def usage() -> str:
-    """The --help text: what the node does and its parameters."""
-    return ((__doc__ or "").split("\n\n")[0] + "\n\nparameters (--ros-args -p NAME:=VALUE):\n"
-            + "\n".join(schema.usage_lines(schema.CONTROLLER)))
-
-
 def main(args: list[str] | None = None) -> int:
-    return run_node(ControllerNode, "controller", args, usage())
+    return run_node(ControllerNode, "controller", args, usage(__doc__, schema.CONTROLLER))
 
 
 if __name__ == "__main__":

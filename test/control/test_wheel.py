@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from rocker_bogie_sim.ros.wheel_control import MAX_DT_PERIODS, SpeedController, WheelPI, twist_problem, wheel_speeds
+from rocker_bogie_sim.control.wheel import MAX_DT_PERIODS, SpeedController, WheelPI, twist_problem, wheel_speeds
 
 from ..conftest import REPO
 
@@ -28,7 +28,7 @@ def measure(c: SpeedController, speeds: list[float], t_s: float) -> str | None:
 
 
 def test_the_module_loads_no_rclpy():
-    code = ("import sys, rocker_bogie_sim.ros.wheel_control; "
+    code = ("import sys, rocker_bogie_sim.control.wheel; "
             "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rocker_bogie_msgs')]; "
             "print(bad); sys.exit(1 if bad else 0)")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=60)

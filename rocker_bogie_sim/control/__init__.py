@@ -1,0 +1,1 @@
+"""Control laws without ROS (no rclpy here): the controller node's wheel-speed loops (``wheel``)."""

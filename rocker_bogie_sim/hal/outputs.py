@@ -1,0 +1,139 @@
+"""What the plant node publishes on each tick, without ROS: :class:`PlantOutputs` (no rclpy here).
+
+One value, built from either source, so that the node has one way to publish:
+
+* the sim backend: the full simulated :class:`~rocker_bogie_sim.physics.plant.Snapshot` (joint
+  states, odometry at the body CoM, contact forces, motors);
+* a hardware backend: its :class:`~rocker_bogie_sim.hal.base.Feedback`. Joint states are the measured
+  ones; odometry integrates the wheel speeds along the measured pitch (none until a reading with
+  finite speeds and currents); contact forces are estimated from the motor currents and the
+  quasi-static model (``estimated`` true, slip NaN), none when the reading is not finite or the
+  model cannot hold the pose (``problem`` says why).
+
+Odometry is planar: ``x_m`` forward, ``z_m`` up, ``pitch_rad`` counter-clockwise in the rover's
+plane; velocities in the body frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from ..physics.motor import wheel_torque_nm
+from ..physics.plant import JOINTS, Snapshot
+from .base import WHEEL_ORDER, Feedback
+from .estimate import (
+    WheelOdometry,
+    absolute_wheel_speeds,
+    estimate_contacts,
+    integrate_odometry,
+    joint_states,
+)
+
+if TYPE_CHECKING:
+    from ..physics.params import RoverParams
+
+IN_CONTACT_N = 1e-3
+"""A simulated wheel is in contact when its normal force is above this (N)."""
+
+
+@dataclass(frozen=True)
+class Joints:
+    names: list[str]
+    position: list[float]  # rad
+    velocity: list[float]  # rad/s
+    effort: list[float]  # N m
+
+
+@dataclass(frozen=True)
+class Odometry:
+    x_m: float
+    z_m: float
+    pitch_rad: float
+    v_forward_m_s: float  # in the body frame
+    v_up_m_s: float
+    pitch_rate_rad_s: float
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Per wheel in WHEEL_ORDER."""
+
+    estimated: bool
+    normal_n: list[float]
+    tangential_n: list[float]
+    contact_angle_rad: list[float]
+    slip_m_s: list[float]
+    in_contact: list[bool]
+
+
+@dataclass(frozen=True)
+class Motors:
+    """Per wheel in WHEEL_ORDER."""
+
+    current_a: list[float]
+    torque_nm: list[float]  # at the wheel
+    voltage_v: list[float]
+
+
+@dataclass(frozen=True)
+class PlantOutputs:
+    """One tick's outputs; ``odometry`` and ``contacts`` may be None (hardware: not known yet)."""
+
+    joints: Joints
+    odometry: Odometry | None
+    contacts: Contacts | None
+    motors: Motors
+    problem: str | None = None  # why a part is missing (a warning for the log), else None
+
+
+def from_snapshot(s: Snapshot) -> PlantOutputs:
+    """The outputs of the simulated plant."""
+    c, sn = math.cos(s.pitch), math.sin(s.pitch)
+    return PlantOutputs(
+        joints=Joints(list(JOINTS), list(s.joint_position), list(s.joint_velocity), list(s.joint_effort)),
+        odometry=Odometry(s.x_G, s.y_G, s.pitch, c * s.v_Gx + sn * s.v_Gy, -sn * s.v_Gx + c * s.v_Gy, s.pitch_rate),
+        contacts=Contacts(False, list(s.normal_force), list(s.tangential_force), list(s.contact_angle),
+                          list(s.slip), [f > IN_CONTACT_N for f in s.normal_force]),
+        motors=Motors(list(s.current), list(s.wheel_torque), list(s.voltage)))
+
+
+def _finite_or_none(value: float | None) -> float | None:
+    return value if value is not None and math.isfinite(value) else None
+
+
+class OutputBuilder:
+    """Builds the outputs of each reading; keeps the wheel odometry of a hardware backend between readings."""
+
+    def __init__(self, params: RoverParams) -> None:
+        self.params = params
+        self.odometry: WheelOdometry | None = None
+
+    def build(self, fb: Feedback) -> PlantOutputs:
+        return from_snapshot(fb.snapshot) if fb.snapshot is not None else self.measured(fb)
+
+    def measured(self, fb: Feedback) -> PlantOutputs:
+        """The outputs of a hardware reading (advances the odometry when the reading is finite and not older)."""
+        motor = self.params.motor
+        names, position, velocity, effort = joint_states(fb, motor)
+        speeds = [w.velocity_rad_s for w in fb.wheels]
+        currents = [w.current_a for w in fb.wheels]
+        finite = all(math.isfinite(v) for v in speeds + currents)
+        if finite and (self.odometry is None or fb.t_s >= self.odometry.t_s):
+            absolute = absolute_wheel_speeds(speeds, fb.rocker_rate_rad_s, fb.bogie_rate_rad_s)
+            self.odometry = integrate_odometry(self.odometry, fb.t_s, absolute, self.params.wheel_radius_m,
+                                               _finite_or_none(fb.rocker_rad), _finite_or_none(fb.rocker_rate_rad_s))
+        o = self.odometry
+        odometry = None if o is None else Odometry(o.x_m, o.z_m, o.pitch_rad, o.speed_m_s, 0.0, o.pitch_rate_rad_s)
+        contacts = problem = None
+        if finite:
+            try:
+                est = estimate_contacts(self.params, currents, speeds, fb.rocker_rad, fb.bogie_rad)
+            except ValueError as exc:  # a non-finite angle, a pose the model cannot hold
+                problem = f"no contact-force estimate: {exc}"
+            else:
+                contacts = Contacts(True, list(est.normal_n), list(est.tangential_n), list(est.contact_angle_rad),
+                                    [math.nan] * len(WHEEL_ORDER), list(est.in_contact))
+        motors = Motors(currents, [wheel_torque_nm(i, motor) for i in currents], list(fb.commanded_v))
+        return PlantOutputs(Joints(names, position, velocity, effort), odometry, contacts, motors, problem)

@@ -1,0 +1,257 @@
+"""The ``plant`` node without ROS (no rclpy here): the backend, the command watchdog, one tick, faults.
+
+The node (``ros/plant_node.py``) keeps only the timer, the publishers, the services and the
+parameter callbacks; everything it decides is here, and unit-tested without DDS.
+
+One tick (:meth:`PlantCore.tick`) writes the command to the backend, brings the backend up to
+date (sim: whole fixed physics steps on simulated time, paced by :class:`~.ticks.PacedClock`;
+hardware: poll the bus, check the feedback age), reads it and builds the
+:class:`~.outputs.PlantOutputs`. Commands are only validated and stored (:meth:`PlantCore.command`).
+A watchdog holds every motor at 0 V when commands stop for ``command_timeout_s``; malformed
+commands are rejected whole, counted and warned about at a limited rate. A backend fault holds
+every wheel at 0 V and clears only when the feedback is back and :meth:`PlantCore.reset_fault` is
+called; the wheels then wait for the next command. Log lines go to the ``log(level, message)``
+callback (level ``info``, ``warning`` or ``error``); repeated warnings are throttled here.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any
+
+from ..errors import RockerBogieError
+from .base import WHEEL_ORDER, Backend, Feedback, State
+from .checks import backend_options, command_volts, validate_command
+from .errors import BackendFault, HalError
+from .outputs import OutputBuilder, PlantOutputs
+from .registry import backend_class
+from .ticks import CATCH_UP_TICKS, PacedClock, TickStats
+
+if TYPE_CHECKING:
+    from ..physics.params import RoverParams
+
+Log = Callable[[str, str], None]
+ZERO = [0.0, 0.0, 0.0]
+
+
+class PlantConfigError(RockerBogieError):
+    """A parameter of the plant node is invalid."""
+
+
+def start_backend(params: RoverParams, cfg: Mapping[str, Any]) -> Backend:
+    """Build, configure and activate the backend the parameters choose (closed again if any of it fails)."""
+    name = cfg["backend"]
+    try:
+        cls = backend_class(name)
+    except ImportError as exc:
+        raise PlantConfigError(f"parameter 'backend' = '{name}': the backend cannot be loaded ({exc})") from None
+    if not cls.simulated and cfg["real_time_factor"] != 1.0:
+        raise PlantConfigError(f"parameter 'real_time_factor' = {cfg['real_time_factor']:g}: backend "
+                               f"'{name}' runs in real time (1.0 only)")
+    backend = cls.from_options(params, backend_options(cfg, bool(cls.simulated)))
+    try:
+        backend.configure()
+        backend.activate()
+    except BaseException:
+        backend.close()
+        raise
+    return backend
+
+
+class PlantCore:
+    """The plant node's state and decisions; every ``now_s`` is the caller's monotonic clock (s)."""
+
+    def __init__(self, params: RoverParams, cfg: dict[str, Any], backend: Backend, now_s: float, log: Log) -> None:
+        self.params, self.cfg, self.backend, self._log = params, cfg, backend, log
+        self.simulated = bool(backend.simulated)
+        self.accepted = self.rejected = self.backend_errors = 0
+        self.volts = list(ZERO)
+        self.last_command_s = -math.inf
+        self.watchdog_active = True
+        self.feedback: Feedback | None = None
+        self._reported_fault: str | None = None
+        self._outputs = OutputBuilder(params)
+        self._time0 = backend.time_s
+        self.clock = PacedClock(cfg["real_time_factor"], cfg["physics_rate_hz"] / cfg["publish_rate_hz"])
+        self.sync(now_s)
+        self._first_tick = True
+        self.stats = TickStats(1.0 / cfg["publish_rate_hz"], now_s, self.backend_time())
+        self._said: dict[str, float] = {}
+
+    def _say(self, level: str, message: str, throttle_s: float = 0.0, key: str = "") -> None:
+        if throttle_s > 0.0:
+            now = time.monotonic()
+            if now - self._said.get(key, -math.inf) < throttle_s:
+                return
+            self._said[key] = now
+        self._log(level, message)
+
+    def backend_time(self) -> float:
+        """Seconds on the backend's clock since start (simulated time for sim, since its last reset)."""
+        return self.backend.time_s if self.simulated else self.backend.time_s - self._time0
+
+    def sync(self, now_s: float) -> None:
+        self.clock.sync(now_s, self.backend.time_s)
+
+    # ----------------------------------------------------------------- inputs
+    def command(self, names: list[str], volts: list[float], now_s: float) -> bool:
+        """Take a wheel_voltages command (names, volts); False if it was rejected."""
+        problem = validate_command(names, volts)
+        if problem is not None:
+            self.rejected += 1
+            self._say("warning", f"rejected wheel_voltages ({self.rejected} so far): {problem}", 2.0, "rejected")
+            return False
+        self.volts = command_volts(names, volts, self.cfg["voltage_limit"])
+        self.last_command_s = now_s
+        self.accepted += 1
+        if self.watchdog_active and self.accepted > 1:
+            self._say("info", "commands resumed")
+        self.watchdog_active = False
+        return True
+
+    def reset(self, now_s: float) -> tuple[bool, str]:
+        """Put the simulated rover back at its start: (success, message)."""
+        if not self.simulated:
+            return False, (f"backend '{self.cfg['backend']}' drives real wheels: the rover cannot be put back; "
+                           f"~/reset_fault clears a fault")
+        try:
+            self.backend.reset()
+        except HalError as exc:
+            return False, str(exc)
+        self.sync(now_s)
+        message = f"rover back at x_rear = {self.cfg['x_rear_m']:g} m"
+        self._say("info", message)
+        return True, message
+
+    def reset_fault(self) -> tuple[bool, str]:
+        """Clear a backend fault if its cause is gone: (success, message)."""
+        was = self.backend.fault
+        if not self.backend.reset_fault():
+            return False, f"fault persists: {self.backend.fault}"
+        if was is None:
+            return True, "no fault"
+        # Wheels move again only on a command sent after the reset.
+        self.watchdog_active = True
+        self.last_command_s = -math.inf
+        message = f"fault cleared ({was}); motors at 0 V until the next command"
+        self._say("info", message)
+        self._reported_fault = None
+        return True, message
+
+    # ----------------------------------------------------------------- loop
+    def tick(self, now_s: float) -> tuple[PlantOutputs | None, bool]:
+        """One timer tick: (the outputs, or None when the backend could not be read; True on a new fault)."""
+        if self._first_tick:  # start the simulated clock at the first tick, not at construction
+            self._first_tick = False
+            self.sync(now_s)
+        self.stats.tick(now_s)
+        timeout = self.cfg["command_timeout_s"]
+        if not self.watchdog_active and now_s - self.last_command_s > timeout:
+            self.watchdog_active = True
+            self._say("warning", f"no wheel_voltages for {timeout:g} s: motors at 0 V")
+        self._write(list(ZERO) if self.watchdog_active else self.volts)
+        if self.simulated:
+            capped = self._call("update", self.backend.update, self.clock.target(now_s), self.clock.max_steps())
+        else:
+            capped = self._call("update", self.backend.update, now_s, CATCH_UP_TICKS)
+        if capped:
+            self._say("warning", f"physics fell behind its target time ({self.stats.overrun()} overruns)", 5.0,
+                      "overrun")
+            self.sync(now_s)
+        if not self.backend.healthy():
+            self._say("error", "the plant blew up (non-finite state): reset to the start")
+            self.backend.reset()
+            self.sync(now_s)
+        fb = self._call("read", self.backend.read)
+        if fb is None:
+            return None, False
+        self.feedback = fb
+        new_fault = self._check_fault()
+        out = self._outputs.build(fb)
+        if out.problem is not None:
+            self._say("warning", out.problem, 5.0, "estimate")
+        return out, new_fault
+
+    def _write(self, volts: list[float]) -> None:
+        if self.backend.state is not State.ACTIVE:  # FAULT: the backend holds 0 V itself
+            return
+        try:
+            self.backend.write(volts)
+        except BackendFault:
+            pass  # entered the fault inside write: reported by _check_fault
+        except HalError as exc:
+            self._backend_error("write", exc)
+
+    def _call(self, what: str, method: Callable[..., Any], *args: Any) -> Any:
+        """``method(*args)``; a HalError is counted and warned about, and gives None."""
+        try:
+            return method(*args)
+        except HalError as exc:
+            self._backend_error(what, exc)
+            return None
+
+    def _backend_error(self, what: str, exc: HalError) -> None:
+        self.backend_errors += 1
+        self._say("warning", f"backend {what} failed ({self.backend_errors} errors so far): {exc}", 2.0, "backend")
+
+    def _check_fault(self) -> bool:
+        fault = self.backend.fault
+        if fault == self._reported_fault:
+            return False
+        self._reported_fault = fault
+        if fault is None:
+            return False
+        self._say("error", f"backend fault: {fault}; motors at 0 V until the feedback is back and ~/reset_fault is "
+                           f"called")
+        return True
+
+    def startup_line(self) -> str:
+        """The log line of a node that is up: backend, where it runs, rates."""
+        c = self.cfg
+        if self.simulated:
+            plant = getattr(self.backend, "plant", None)
+            equations = f" ({plant.model.engine} equations)" if plant is not None else ""
+            where = f"terrain {c['terrain']}, physics {c['physics_rate_hz']:g} Hz"
+        else:
+            equations = ""
+            where = (f"CAN {c['can.interface']}:{c['can.channel']}, ids {c['can.ids']}, "
+                     f"feedback timeout {c['can.feedback_timeout_s']:g} s")
+        return (f"plant up: backend {c['backend']}{equations}, {where}, publishing {c['publish_rate_hz']:g} Hz, "
+                f"real-time factor {c['real_time_factor']:g}")
+
+    # ----------------------------------------------------------------- status
+    def status(self, now_s: float) -> tuple[float, dict[str, Any]]:
+        """End the 1 s status window: (its real-time factor, the PlantStatus fields)."""
+        t_s, s = self.backend_time(), self.stats
+        rtf = s.close_window(now_s, t_s)
+        return rtf, {"backend": self.cfg["backend"], "sim_time": t_s, "real_time_factor": max(rtf, 0.0),
+                     "commands_accepted": self.accepted, "commands_rejected": self.rejected, "overruns": s.overruns,
+                     "watchdog_active": self.watchdog_active, "tick_jitter_p50_ms": s.p50_ms,
+                     "tick_jitter_p99_ms": s.p99_ms, "ticks": s.ticks, "ticks_late_2ms": s.late}
+
+    def diagnostics(self, rtf: float) -> tuple[str, str, dict[str, str]]:
+        """(level OK | WARN | ERROR, message, key/value pairs) for /diagnostics."""
+        fault, overruns = self.backend.fault, self.stats.overruns
+        if fault is not None:
+            level, message = "ERROR", f"fault: {fault}"
+        elif overruns or self.watchdog_active:
+            level, message = "WARN", "watchdog: motors at 0 V" if self.watchdog_active else "running"
+        else:
+            level, message = "OK", "running"
+        values = {"sim_time_s": f"{self.backend_time():.3f}", "real_time_factor": f"{rtf:.3f}",
+                  "commands_accepted": str(self.accepted), "commands_rejected": str(self.rejected),
+                  "overruns": str(overruns), "watchdog_active": str(self.watchdog_active),
+                  "tick_jitter_p99_ms": f"{self.stats.p99_ms:.3f}", "backend_state": self.backend.state.value,
+                  "fault": fault or "", "backend_errors": str(self.backend_errors)}
+        fb = self.feedback
+        if fb is not None and not self.simulated:
+            for name, w in zip(WHEEL_ORDER, fb.wheels, strict=True):
+                values[f"{name}_feedback_age_s"] = f"{w.age_s:.3f}"
+                values[f"{name}_bus_voltage_v"] = f"{w.bus_voltage_v:.2f}"
+                values[f"{name}_temperature_c"] = f"{w.temperature_c:.1f}"
+                values[f"{name}_fault_flags"] = ",".join(w.fault_flags)
+        for key, value in self.backend.diagnostics().items():  # CAN: frame counters, interface, feedback ages
+            values.setdefault(f"backend_{key}", value)
+        return level, message, values
