@@ -40,7 +40,6 @@ def read_mcap(path: Path) -> tuple[dict[str, list[tuple[int, Any]]], bool]:
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     decoders: dict[str, Any] = {}
-    clean = True
 
     def handle(rec: Any) -> None:
         if isinstance(rec, Schema):
@@ -53,16 +52,7 @@ def read_mcap(path: Path) -> tuple[dict[str, list[tuple[int, Any]]], bool]:
             dec = _decoder(decoders, sc.name, sc.data.decode())
             out.setdefault(ch.topic, []).append((rec.log_time, plain(dec(rec.data))))
 
-    with path.open("rb") as fh:
-        try:
-            for rec in StreamReader(fh, skip_magic=False, emit_chunks=True).records:
-                if isinstance(rec, Chunk):
-                    for inner in breakup_chunk(rec):
-                        handle(inner)
-                else:
-                    handle(rec)
-        except (McapError, EOFError, ValueError, KeyError):
-            clean = False
+    clean = _stream(path, handle, (McapError, EOFError, ValueError, KeyError))
     return out, clean
 
 
@@ -107,6 +97,12 @@ def scan_mcap(path: Path) -> list[tuple[str, int, bytes]]:
         elif isinstance(rec, Message) and rec.channel_id in channels:
             out.append((channels[rec.channel_id], rec.log_time, bytes(rec.data)))
 
+    _stream(path, handle, (Exception,))  # whatever stops it, what it read so far is the answer
+    return out
+
+
+def _stream(path: Path, handle: Any, stops: tuple[type[BaseException], ...]) -> bool:
+    """Every record of the file, chunks opened, through ``handle``; False if one of ``stops`` ended it."""
     with path.open("rb") as fh:
         try:
             for rec in StreamReader(fh, skip_magic=False, emit_chunks=True).records:
@@ -115,9 +111,9 @@ def scan_mcap(path: Path) -> list[tuple[str, int, bytes]]:
                         handle(inner)
                 else:
                     handle(rec)
-        except Exception:  # whatever stops it, what it read so far is the answer
-            pass
-    return out
+        except stops:
+            return False
+    return True
 
 
 def sqlite_rows(path: Path, max_id: int) -> list[tuple[str, int, bytes]]:
