@@ -7,6 +7,8 @@ cd "$(dirname "$0")/.."
 VENV=$PWD/.venv
 export PATH="$VENV/bin:$PATH"
 export MPLBACKEND=Agg
+# Compiled models of the tests in a cache of their own, not the user's.
+export ROCKER_BOGIE_CACHE="${ROCKER_BOGIE_CACHE:-$PWD/build/test-cache}"
 echo "[test] ruff"
 ruff check rocker_bogie_sim test scripts setup.py
 echo "[test] mypy"

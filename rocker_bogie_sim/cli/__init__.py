@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from ..errors import RockerBogieError
 from .common import PROG, OneLineParser, config_parent, finite
 
-GROUPS = ("statics", "sim", "climbmap", "can", "bag")
+GROUPS = ("statics", "sim", "climbmap", "can", "bag", "cache")
 """The command groups, in the order their commands are listed: each module's ``add_commands``."""
 
 
@@ -23,13 +23,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     config = config_parent()
     from ..hal.can_cli import add_command as add_can_emulator
-    from . import bag, climbmap, sim, statics
+    from . import bag, cache, climbmap, sim, statics
 
     statics.add_commands(sub, finite, config)
     sim.add_commands(sub, finite, config)
     climbmap.add_commands(sub, finite, config)
     add_can_emulator(sub)
     bag.add_commands(sub, config)
+    cache.add_commands(sub)
     from .ranges import document
 
     document(sub)

@@ -105,7 +105,7 @@ def test_every_source_compiles_without_a_warning(tmp_path: Path):
 
 
 def test_the_ball_runs_the_same_in_c_and_python(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("ROCKER_BOGIE_CACHE", str(tmp_path / "rocker_bogie_sim"))
     m = ball_model()
     lib = build_native(c_source(m.equations, m.states, m.inputs, m.parameters, terrain_contact_c()),
                        terrain_segments(step(0.1, 0.55)))
@@ -128,7 +128,7 @@ def _failing_compiler(tmp_path: Path, message: str) -> Path:
 
 def test_a_failing_compiler_falls_back_to_python_and_warns_once_with_its_messages(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("ROCKER_BOGIE_CACHE", str(tmp_path / "rocker_bogie_sim"))
     monkeypatch.setenv("CC", str(_failing_compiler(tmp_path, "cc: error: no such flag -Wnope")))
     monkeypatch.setattr(native, "_warned", False)
     with pytest.warns(RuntimeWarning, match=r"(?s)bad-cc failed .*exit status 1.*Python.*no such flag -Wnope"):
@@ -141,7 +141,7 @@ def test_a_failing_compiler_falls_back_to_python_and_warns_once_with_its_message
 
 
 def test_a_compiler_that_does_not_run_falls_back_to_python(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("ROCKER_BOGIE_CACHE", str(tmp_path / "rocker_bogie_sim"))
     monkeypatch.setenv("CC", str(tmp_path / "missing-cc"))
     monkeypatch.setattr(native, "_warned", False)
     m = _motor_model()
@@ -150,7 +150,7 @@ def test_a_compiler_that_does_not_run_falls_back_to_python(tmp_path: Path, monke
 
 
 def test_the_cache_key_is_the_source_the_compiler_and_the_flags(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("ROCKER_BOGIE_CACHE", str(tmp_path / "rocker_bogie_sim"))
     m = _motor_model()
     source = c_source(m.equations, m.states, m.inputs, m.parameters, "")
     folder = tmp_path / "rocker_bogie_sim"
@@ -177,10 +177,56 @@ def test_the_installed_package_ships_its_c_files(tmp_path: Path):
             "from rocker_bogie_sim.physics.terrain import flat; "
             "print(rocker_bogie_sim.__file__); print(build_model(load_params(), flat()).engine)")
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "CC")}
-    env["XDG_CACHE_HOME"] = str(tmp_path)  # compiled anew, from the installed files
+    env["ROCKER_BOGIE_CACHE"] = str(tmp_path / "rocker_bogie_sim")  # compiled anew, from the installed files
     p = subprocess.run([str(VENV / "bin" / "python"), "-W", "error::RuntimeWarning", "-c", code],
                        capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
     assert p.returncode == 0, p.stderr
     where, backend = p.stdout.split()
     assert "site-packages" in where and backend == "c"
     assert list((tmp_path / "rocker_bogie_sim").glob("model_*.so"))
+
+
+def test_the_cache_is_bounded_least_recently_used_first(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    """Three models in a cache bounded to a little more than two: the one used least recently goes."""
+    import os
+
+    monkeypatch.setenv("ROCKER_BOGIE_CACHE", str(tmp_path / "cache"))
+    m = _motor_model()
+    sources = [c_source(m.equations, m.states, m.inputs, m.parameters, f"/* variant {k} */") for k in range(3)]
+    assert build_native(sources[0], np.zeros(7)) is not None
+    assert build_native(sources[1], np.zeros(7)) is not None
+    libs = sorted((tmp_path / "cache").glob("model_*.so"), key=lambda p: p.stat().st_mtime)
+    size = max(lib.stat().st_size + lib.with_suffix(".c").stat().st_size for lib in libs)
+    first = next(lib for lib in libs if lib.with_suffix(".c").read_text() == sources[0])
+    second = next(lib for lib in libs if lib.with_suffix(".c").read_text() == sources[1])
+    os.utime(first, (1e9, 1e9))  # used long ago
+    os.utime(second, (2e9, 2e9))
+    monkeypatch.setenv("ROCKER_BOGIE_CACHE_MAX_MB", repr(2.5 * size / 2**20))
+    assert build_native(sources[2], np.zeros(7)) is not None
+    kept = {lib.with_suffix(".c").read_text() for lib in (tmp_path / "cache").glob("model_*.so")}
+    assert kept == {sources[1], sources[2]}
+    info = native.cache_info()
+    assert info["models"] == 2 and int(info["bytes"]) <= 2.5 * size
+
+
+def test_cache_info_and_clear_from_the_command_line(tmp_path: Path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, ROCKER_BOGIE_CACHE=str(tmp_path / "cache"))
+    m = _motor_model()
+    os.environ["ROCKER_BOGIE_CACHE"] = env["ROCKER_BOGIE_CACHE"]
+    try:
+        assert build_native(c_source(m.equations, m.states, m.inputs, m.parameters, ""), np.zeros(7)) is not None
+    finally:
+        del os.environ["ROCKER_BOGIE_CACHE"]
+    cli = [sys.executable, "-m", "rocker_bogie_sim.cli", "cache"]
+    info = json.loads(subprocess.run([*cli, "info", "--json"], env=env, capture_output=True, text=True, check=True,
+                                     timeout=60).stdout)
+    assert info["folder"] == str(tmp_path / "cache") and info["models"] == 1 and info["bytes"] > 0
+    out = subprocess.run([*cli, "clear"], env=env, capture_output=True, text=True, check=True, timeout=60).stdout
+    assert "removed 1" in out and not list((tmp_path / "cache").glob("model_*"))
+    bad = subprocess.run([*cli, "purge"], env=env, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1

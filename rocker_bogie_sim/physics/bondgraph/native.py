@@ -15,9 +15,12 @@ C, kept as files in ``c/`` (``rbs.h``: the interface; ``rbs_steps.c``, ``rbs_ros
 loops), around the generated part (:func:`generated_c`: sizes, ``rbs_rhs``, ``rbs_rhs_g``) and
 the model's helpers (the rover's terrain contact, ``physics/terrain_contact.c``).
 :func:`build_native` compiles it with ``CFLAGS`` (``-Wall -Wextra``; the tests add ``-Werror``)
-into ``$XDG_CACHE_HOME/rocker_bogie_sim/model_<hash>.so``, the hash of the source, the compiler
-and the flags, so each source is compiled once. The generated part of a small graph is held by
-a golden file (test/physics/golden/, regenerated with ``ROCKER_BOGIE_REGEN_GOLDEN=1``).
+into :func:`cache_dir` (``$ROCKER_BOGIE_CACHE``, default ``$XDG_CACHE_HOME/rocker_bogie_sim`` or
+``~/.cache/rocker_bogie_sim``) as ``model_<hash>.so``, the hash of the source, the compiler and
+the flags, so each source is compiled once. The cache is bounded (``ROCKER_BOGIE_CACHE_MAX_MB``,
+default 256): a new model evicts the least recently used ones; ``rocker-bogie cache info|clear``.
+The generated part of a small graph is held by a golden file (test/physics/golden/,
+regenerated with ``ROCKER_BOGIE_REGEN_GOLDEN=1``).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import hashlib
+import math
 import os
 import re
 import shutil
@@ -228,9 +232,77 @@ def compiler() -> str | None:
     return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
 
 
+CACHE_MAX_MB = 256.0
+"""Default bound of the compiled-model cache (MiB); ``ROCKER_BOGIE_CACHE_MAX_MB`` overrides it."""
+
+
 def cache_dir() -> Path:
+    """``$ROCKER_BOGIE_CACHE``, else ``$XDG_CACHE_HOME/rocker_bogie_sim``, else ``~/.cache/rocker_bogie_sim``."""
+    own = os.environ.get("ROCKER_BOGIE_CACHE")
+    if own:
+        return Path(own)
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "rocker_bogie_sim"
+
+
+def cache_limit_bytes() -> int:
+    """The cache's size bound: ``ROCKER_BOGIE_CACHE_MAX_MB`` (MiB, > 0) or :data:`CACHE_MAX_MB`."""
+    text = os.environ.get("ROCKER_BOGIE_CACHE_MAX_MB", "")
+    try:
+        mb = float(text) if text else CACHE_MAX_MB
+    except ValueError:
+        mb = CACHE_MAX_MB
+    return int((mb if math.isfinite(mb) and mb > 0 else CACHE_MAX_MB) * 1024 * 1024)
+
+
+def _entries(folder: Path) -> list[tuple[Path, Path, int, float]]:
+    """(library, source, bytes of both, last use) of every cached model."""
+    out = []
+    for lib in folder.glob("model_*.so"):
+        if lib.stem.count(".") or not lib.is_file():  # a library being written (model_<hash>.<pid>.so)
+            continue
+        src = lib.with_suffix(".c")
+        try:
+            size = lib.stat().st_size + (src.stat().st_size if src.exists() else 0)
+            used = lib.stat().st_mtime
+        except OSError:
+            continue
+        out.append((lib, src, size, used))
+    return out
+
+
+def cache_info() -> dict[str, str | int]:
+    """The cache's ``folder``, how many compiled ``models`` it holds, their size (``bytes``) and its
+    bound (``limit_bytes``)."""
+    folder = cache_dir()
+    entries = _entries(folder) if folder.is_dir() else []
+    return {"folder": str(folder), "models": len(entries), "bytes": sum(e[2] for e in entries),
+            "limit_bytes": cache_limit_bytes()}
+
+
+def cache_clear() -> int:
+    """Remove every compiled model (library and source); returns how many."""
+    folder = cache_dir()
+    entries = _entries(folder) if folder.is_dir() else []
+    for lib, src, _, _ in entries:
+        lib.unlink(missing_ok=True)
+        src.unlink(missing_ok=True)
+    return len(entries)
+
+
+def _evict(folder: Path, keep: Path) -> None:
+    """Least recently used models first, until the cache is within its bound (``keep`` stays)."""
+    entries = sorted(_entries(folder), key=lambda e: e[3])
+    total = sum(e[2] for e in entries)
+    limit = cache_limit_bytes()
+    for lib, src, size, _ in entries:
+        if total <= limit:
+            break
+        if lib == keep:
+            continue
+        lib.unlink(missing_ok=True)
+        src.unlink(missing_ok=True)
+        total -= size
 
 
 class NativeModel:
@@ -392,4 +464,10 @@ def build_native(source: str, terrain_segments: np.ndarray) -> NativeModel | Non
                        f"{proc.stderr.strip()}")
             return None
         tmp.replace(lib)
+        _evict(folder, lib)
+    else:
+        try:
+            os.utime(lib)  # last use, for the eviction
+        except OSError:
+            pass
     return NativeModel(lib, terrain_segments)
