@@ -74,6 +74,8 @@ class PlantCore:
         self._reported_fault: str | None = None
         self._outputs = OutputBuilder(params)
         self._time0 = backend.time_s
+        self.resets = 0  # the rover put back at its start (~/reset, or after a blow-up)
+        self._time_before_resets_s = 0.0  # simulated time run before the last reset
         self.clock = PacedClock(cfg["real_time_factor"], cfg["physics_rate_hz"] / cfg["publish_rate_hz"])
         self.sync(now_s)
         self._first_tick = True
@@ -91,6 +93,17 @@ class PlantCore:
     def backend_time(self) -> float:
         """Seconds on the backend's clock since start (simulated time for sim, since its last reset)."""
         return self.backend.time_s if self.simulated else self.backend.time_s - self._time0
+
+    def stamp_time(self) -> float:
+        """Seconds on the backend's clock since start, never going back: a reset does not rewind it."""
+        return self._time_before_resets_s + self.backend_time()
+
+    def _restart(self) -> None:
+        """Reset the backend; the stamps run on from where they were (the pose jumps, the time does not)."""
+        before = self.backend_time()
+        self.backend.reset()
+        self._time_before_resets_s += before
+        self.resets += 1
 
     def sync(self, now_s: float) -> None:
         self.clock.sync(now_s, self.backend.time_s)
@@ -117,11 +130,12 @@ class PlantCore:
             return False, (f"backend '{self.cfg['backend']}' drives real wheels: the rover cannot be put back; "
                            f"~/reset_fault clears a fault")
         try:
-            self.backend.reset()
+            self._restart()
         except HalError as exc:
             return False, str(exc)
         self.sync(now_s)
-        message = f"rover back at x_rear = {self.cfg['x_rear_m']:g} m"
+        message = (f"rover back at x_rear = {self.cfg['x_rear_m']:g} m (reset {self.resets}): the odometry pose "
+                   f"jumps, the stamps run on")
         self._say("info", message)
         return True, message
 
@@ -162,7 +176,7 @@ class PlantCore:
             self.sync(now_s)
         if not self.backend.healthy():
             self._say("error", "the plant blew up (non-finite state): reset to the start")
-            self.backend.reset()
+            self._restart()
             self.sync(now_s)
         fb = self._call("read", self.backend.read)
         if fb is None:
@@ -244,7 +258,7 @@ class PlantCore:
                   "commands_accepted": str(self.accepted), "commands_rejected": str(self.rejected),
                   "overruns": str(overruns), "watchdog_active": str(self.watchdog_active),
                   "tick_jitter_p99_ms": f"{self.stats.p99_ms:.3f}", "backend_state": self.backend.state.value,
-                  "fault": fault or "", "backend_errors": str(self.backend_errors)}
+                  "fault": fault or "", "backend_errors": str(self.backend_errors), "resets": str(self.resets)}
         fb = self.feedback
         if fb is not None and not self.simulated:
             for name, w in zip(WHEEL_ORDER, fb.wheels, strict=True):

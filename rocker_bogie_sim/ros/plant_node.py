@@ -146,7 +146,7 @@ class PlantNode(Node):
     def _stamp(self) -> Any:
         if not self.simulated:
             return self.get_clock().now().to_msg()
-        t = self.backend.time_s if self.pub_clock is not None else self._stamp0 + self.backend.time_s
+        t = self.core.stamp_time() if self.pub_clock is not None else self._stamp0 + self.core.stamp_time()
         return Time(seconds=t).to_msg()
 
     def _publish(self, now: float, out: outputs.PlantOutputs) -> None:

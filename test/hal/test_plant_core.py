@@ -201,8 +201,15 @@ def test_sim_core_drives_watches_and_resets(params: RoverParams):
         rtf, fields = core.status(1.0)  # the window started at 0 s
         assert rtf == t_s and fields["sim_time"] == t_s and fields["real_time_factor"] == t_s
         assert fields["commands_accepted"] == 41 and fields["ticks"] == 40 and fields["watchdog_active"]
-        assert core.reset(2.0) == (True, "rover back at x_rear = 0 m")
-        assert backend.time_s == 0.0
+        t_before = core.stamp_time()
+        assert core.reset(2.0) == (True, "rover back at x_rear = 0 m (reset 1): the odometry pose jumps, the "
+                                         "stamps run on")
+        assert backend.time_s == 0.0 and core.stamp_time() == t_before  # the stamps do not go back
+        assert core.diagnostics(1.0)[2]["resets"] == "1"
+        core.command(WHEELS, [9.5, 9.5, 9.5], now_s=2.0)
+        core.tick(2.01)
+        core.tick(2.02)
+        assert core.stamp_time() > t_before
     finally:
         backend.close()
 

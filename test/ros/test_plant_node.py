@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import subprocess
 import time
@@ -162,8 +163,15 @@ def test_reset_puts_the_rover_back(plant_rtf4):
     future = client.call_async(Trigger.Request())
     h.spin_until(future.done, 10.0)
     assert future.result().success
+    n_odom, n_joints = len(h.odom), len(h.joints)
     h.spin_until(lambda: False, 0.3)
     assert abs(h.odom[-1].pose.pose.position.x - 0.344) < 0.02
+    assert "reset 1" in future.result().message
+    # The pose jumps back, the stamps run on: monotonic across the reset, on odom and joint_states.
+    assert len(h.odom) > n_odom and len(h.joints) > n_joints
+    for topic in (h.odom, h.joints):
+        stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in topic]
+        assert all(b > a for a, b in itertools.pairwise(stamps)), "a stamp went back"
 
 
 def test_sigterm_is_a_clean_exit():
