@@ -104,8 +104,9 @@ class ControllerHarness:
         return int(next(kv.value for kv in self.diag[-1].values if kv.key == key))
 
 
-def start_controller() -> subprocess.Popen[str]:
-    return subprocess.Popen([str(CONTROLLER)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+def start_controller(*params: str) -> subprocess.Popen[str]:
+    args = [str(CONTROLLER)] + (["--ros-args"] + [a for p in params for a in ("-p", p)] if params else [])
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
 def test_a_nan_wheel_speed_never_reaches_the_output():
@@ -113,7 +114,7 @@ def test_a_nan_wheel_speed_never_reaches_the_output():
     # (all NaN: 12 V on every wheel).
     from diagnostic_msgs.msg import DiagnosticStatus
 
-    ctrl = start_controller()
+    ctrl = start_controller("rate_hz:=100")  # an integer for a floating-point parameter
     c = ControllerHarness()
     out = ""
     try:
@@ -141,7 +142,7 @@ def test_a_nan_wheel_speed_never_reaches_the_output():
         for name in ("kp", "voltage_limit"):
             result = set_parameter(c.h, name, math.nan, node="controller")
             assert not result.successful and result.reason == f"parameter '{name}' = nan must be a finite number >= 0"
-        assert set_parameter(c.h, "voltage_limit", 1.0, node="controller").successful
+        assert set_parameter(c.h, "voltage_limit", 1, node="controller").successful  # an integer is a number too
         c.wheel_speed = [1.0, 1.0, 1.0]
         assert c.spin_until(lambda: c.volts[-1] == [1.0, 1.0, 1.0], 10.0), c.volts[-1]  # the new limit applies
         assert ctrl.poll() is None, "the controller died"

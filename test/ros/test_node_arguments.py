@@ -60,6 +60,8 @@ PLANT = [
     ("publish_rate_hz:=0.0", "parameter 'publish_rate_hz' = 0.0 is out of range"),
     ("command_timeout_s:=-1.0", "parameter 'command_timeout_s' = -1.0 is out of range"),
     ("voltage_limit:=inf", "parameter 'voltage_limit' = inf is out of range"),
+    ("voltage_limit:=49", "parameter 'voltage_limit' = 49.0 is out of range [0, 48]"),  # an integer too
+    ("voltage_limit:=abc", "parameter 'voltage_limit' = 'abc' is out of range [0, 48]"),
     ("backend:=warp", "parameter 'backend' = 'warp' is unknown"),
     ("real_time_factor:=0.0", "parameter 'real_time_factor' = 0.0 is out of range"),
     ("command_queue_depth:=0", "parameter 'command_queue_depth' = 0 is out of range"),
@@ -75,7 +77,7 @@ PLANT = [
 CONTROLLER = [
     ("rover_config:=/nonexistent.yaml", "/nonexistent.yaml"),
     ("rate_hz:=0.0", "parameter 'rate_hz' = 0.0 must be a finite number in (0, 10000]"),
-    ("rate_hz:=100", "parameter 'rate_hz'"),
+    ("rate_hz:=20000", "parameter 'rate_hz' = 20000.0 must be a finite number in (0, 10000]"),  # an integer too
     ("kp:=nan", "parameter 'kp' = nan must be a finite number >= 0"),
     ("ki:=-1.0", "parameter 'ki' = -1.0 must be a finite number >= 0"),
     ("voltage_limit:=abc", "parameter 'voltage_limit'"),

@@ -227,6 +227,32 @@ def set_parameter(h: Harness, name: str, value: Any, node: str = "plant") -> Any
     return future.result().results[0]
 
 
+def test_floating_point_parameters_take_integers_at_start_and_at_run_time():
+    # The example: `ros2 param set /plant voltage_limit 10` failed with "expected DOUBLE got INTEGER".
+    from rocker_bogie_msgs.msg import MotorStates
+
+    proc = start_plant("voltage_limit:=5", "real_time_factor:=2")
+    h = Harness()
+    motors: list[Any] = []
+    h.node.create_subscription(MotorStates, "motor_states", motors.append, 10)
+    try:
+        # 20 V commanded: the motors get the integer limit given at start.
+        assert h.spin_until(lambda: bool(motors) and list(motors[-1].voltage) == [5.0] * 3, 30.0,
+                            every=lambda: h.send([20.0] * 3)), motors[-1].voltage if motors else "no motor_states"
+        result = set_parameter(h, "voltage_limit", 10)
+        assert result.successful, result.reason
+        assert h.spin_until(lambda: list(motors[-1].voltage) == [10.0] * 3, 10.0, every=lambda: h.send([20.0] * 3))
+        result = set_parameter(h, "voltage_limit", 49)  # the range holds for integers too
+        assert not result.successful
+        result = set_parameter(h, "command_timeout_s", "ten")
+        assert not result.successful and "command_timeout_s" in result.reason
+        assert proc.poll() is None
+    finally:
+        h.close()
+        proc.terminate()
+        proc.wait(timeout=15)
+
+
 def test_clock_parameters_at_run_time_are_refused_and_the_plant_keeps_running():
     # The examples: use_sim_time true at run time froze the timer with 9.5 V applied;
     # real_time_factor 1 -> 50 -> 1 left the stamps 147 s ahead of the wall clock.
