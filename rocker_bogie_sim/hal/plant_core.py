@@ -245,13 +245,20 @@ class PlantCore:
                      "watchdog_active": self.watchdog_active, "tick_jitter_p50_ms": s.p50_ms,
                      "tick_jitter_p99_ms": s.p99_ms, "ticks": s.ticks, "ticks_late_2ms": s.late}
 
+    def idle_message(self) -> str:
+        if self.accepted == 0:
+            return "idle: no wheel_voltages yet, motors at 0 V"
+        return f"idle: no wheel_voltages for {self.cfg['command_timeout_s']:g} s, motors at 0 V"
+
     def diagnostics(self, rtf: float) -> tuple[str, str, dict[str, str]]:
         """(level OK | WARN | ERROR, message, key/value pairs) for /diagnostics."""
         fault, overruns = self.backend.fault, self.stats.overruns
         if fault is not None:
             level, message = "ERROR", f"fault: {fault}"
-        elif overruns or self.watchdog_active:
-            level, message = "WARN", "watchdog: motors at 0 V" if self.watchdog_active else "running"
+        elif overruns:
+            level, message = "WARN", f"physics fell behind its target time ({overruns} overruns)"
+        elif self.watchdog_active:  # idle: no commands, 0 V, as it should be
+            level, message = "OK", self.idle_message()
         else:
             level, message = "OK", "running"
         values = {"sim_time_s": f"{self.backend_time():.3f}", "real_time_factor": f"{rtf:.3f}",

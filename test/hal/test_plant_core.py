@@ -175,6 +175,8 @@ def test_sim_core_drives_watches_and_resets(params: RoverParams):
     log = Log()
     core = PlantCore(params, cfg, backend, now_s=0.0, log=log)
     try:
+        # Idle (0 V, no commands) is normal: OK with a message, not WARN.
+        assert core.diagnostics(1.0)[:2] == ("OK", "idle: no wheel_voltages yet, motors at 0 V")
         assert core.startup_line().startswith(f"plant up: backend sim ({backend.plant.model.engine} equations), "
                                               f"terrain flat, physics 1000 Hz, publishing 100 Hz")
         assert core.command(WHEELS, [9.5, 9.5, 9.5], now_s=0.0)
@@ -192,15 +194,19 @@ def test_sim_core_drives_watches_and_resets(params: RoverParams):
         assert out.motors.voltage_v == [9.5, 9.5, 9.5]
         assert math.isclose(backend.time_s, 0.4, abs_tol=0.011)
         assert not core.watchdog_active
-        out, _ = core.tick(0.4 + cfg["command_timeout_s"] + 0.02)  # no command for longer than the timeout
+        assert core.diagnostics(1.0)[:2] == ("OK", "running")
+        for k in range(41, 93):  # 0.52 s of ticks without a command: longer than the timeout
+            out, _ = core.tick(k * 0.01)
         assert core.watchdog_active and out is not None and out.motors.voltage_v == [0.0, 0.0, 0.0]
         assert ("warning", "no wheel_voltages for 0.5 s: motors at 0 V") in log
         level, message, values = core.diagnostics(1.0)
-        assert (level, message) == ("WARN", "watchdog: motors at 0 V") and values["commands_rejected"] == "2"
+        assert (level, message) == ("OK", "idle: no wheel_voltages for 0.5 s, motors at 0 V")
+        assert values["commands_rejected"] == "2" and values["watchdog_active"] == "True"
         t_s = backend.time_s
         rtf, fields = core.status(1.0)  # the window started at 0 s
         assert rtf == t_s and fields["sim_time"] == t_s and fields["real_time_factor"] == t_s
-        assert fields["commands_accepted"] == 41 and fields["ticks"] == 40 and fields["watchdog_active"]
+        assert fields["commands_accepted"] == 41 and fields["ticks"] == 91 and fields["watchdog_active"]
+        assert fields["overruns"] == 0
         t_before = core.stamp_time()
         assert core.reset(2.0) == (True, "rover back at x_rear = 0 m (reset 1): the odometry pose jumps, the "
                                          "stamps run on")

@@ -175,10 +175,17 @@ def test_reset_puts_the_rover_back(plant_rtf4):
 
 
 def test_sigterm_is_a_clean_exit():
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
     proc = start_plant()
     h = Harness()
+    diag: list[Any] = []
+    h.node.create_subscription(DiagnosticArray, "/diagnostics",
+                               lambda m: diag.extend(s for s in m.status if s.name == "plant"), 10)
     try:
-        assert h.spin_until(lambda: len(h.odom) > 0, 30.0)
+        assert h.spin_until(lambda: len(h.odom) > 0 and bool(diag), 30.0)
+        # Never commanded: 0 V and idle is normal, OK with a message.
+        assert (diag[-1].level, diag[-1].message) == (DiagnosticStatus.OK, "idle: no wheel_voltages yet, motors at 0 V")
     finally:
         h.close()
     proc.terminate()
