@@ -99,7 +99,8 @@ PLANT = _table(
                              "entry points", read_only=True),
     Option("real_time_factor", 1.0, "simulated s per wall s, fixed at start; != 1 publishes /clock", "", 0.01, 100.0,
            fixed_while_running=True),
-    Option("command_queue_depth", 1, "wheel_voltages subscription depth (reliable)", "", 1, 10000, read_only=True),
+    Option("command_queue_depth", 1, "wheel_voltages subscription depth (best effort, keep last)", "", 1, 10000,
+           read_only=True),
     # Hardware backends only (passed to them as options without the "can." prefix).
     *(Option(CAN_PREFIX + o.name, o.default, o.description, o.unit, o.lo, o.hi, o.read_only) for o in CAN.values()),
 )

@@ -78,7 +78,9 @@ class ControllerNode(Node):
         self._reported_hold: str | None = None
         self._reported_counts = (0, 0)
         msg_type: Any = TwistStamped if g["stamped"] else Twist
-        self.create_subscription(msg_type, "cmd_vel", self._on_cmd, 10)
+        # Best effort: matches best-effort and reliable publishers alike; only the latest command is used.
+        self.create_subscription(msg_type, "cmd_vel", self._on_cmd,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.create_subscription(JointState, "joint_states", self._on_joints, 10)
         self.pub = self.create_publisher(WheelVoltages, "wheel_voltages",
                                          QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))

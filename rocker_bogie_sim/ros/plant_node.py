@@ -97,8 +97,10 @@ class PlantNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", qos) \
             if self.simulated and c["real_time_factor"] != 1.0 else None
         self.pub_tf = self.create_publisher(TFMessage, "/tf", qos) if TFMessage is not None else None
+        # Best effort: it matches best-effort and reliable publishers alike (a reliable one would not match
+        # the former); the last command_queue_depth commands are kept.
         self.create_subscription(WheelVoltages, "wheel_voltages", self._on_command,
-                                 QoSProfile(depth=c["command_queue_depth"], reliability=ReliabilityPolicy.RELIABLE))
+                                 QoSProfile(depth=c["command_queue_depth"], reliability=ReliabilityPolicy.BEST_EFFORT))
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
         self._stamp0 = self.get_clock().now().nanoseconds * 1e-9

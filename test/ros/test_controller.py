@@ -25,8 +25,11 @@ def test_controller_holds_the_thesis_speed_within_5_percent():
     h = Harness()
     try:
         from geometry_msgs.msg import Twist
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-        pub = h.node.create_publisher(Twist, "cmd_vel", 10)
+        # A best-effort publisher (as some teleop and navigation nodes use) matches the cmd_vel subscription.
+        pub = h.node.create_publisher(Twist, "cmd_vel",
+                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         cmd = Twist()
         cmd.linear.x = 0.16
         last = [0.0]

@@ -150,6 +150,18 @@ def test_ten_thousand_fuzzed_commands_leave_the_node_alive_and_counted(plant_rtf
     assert len(h.odom) > n_odom + 10  # still publishing
 
 
+def test_a_best_effort_publisher_drives_the_rover(plant_rtf4):
+    _, h = plant_rtf4
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    pub = h.node.create_publisher(h.WheelVoltages, "wheel_voltages",
+                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    accepted = h.status[-1].commands_accepted if h.status else 0
+    assert h.spin_until(lambda: bool(h.status) and h.status[-1].commands_accepted > accepted + 10
+                        and h.odom[-1].twist.twist.linear.x > 0.1, 20.0,
+                        every=lambda: pub.publish(h.WheelVoltages(names=WHEELS, volts=[9.5] * 3)))
+
+
 def test_reset_puts_the_rover_back(plant_rtf4):
     _, h = plant_rtf4
     from std_srvs.srv import Trigger
