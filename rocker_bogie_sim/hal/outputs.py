@@ -11,7 +11,18 @@ One value, built from either source, so that the node has one way to publish:
   model cannot hold the pose (``problem`` says why).
 
 Odometry is planar: ``x_m`` forward, ``z_m`` up, ``pitch_rad`` counter-clockwise in the rover's
-plane; velocities in the body frame.
+plane; velocities in the body frame. Its covariances are 6 x 6, row-major, in the ROS order (x, y,
+z, rotation about x, y, z; y is across the rover's plane, z up), diagonal:
+
+* sim: the simulated state is the ground truth, known to the integrator's accuracy:
+  :data:`SIM_VARIANCE` (1e-6, a standard deviation of 1 mm or 1 mrad) on every axis, pose and
+  twist, so that filters get a small positive value rather than zeros;
+* hardware (wheel odometry): the position's standard deviation grows with the path length s
+  driven (forwards and back both count): ``WHEEL_BASE_M`` + ``WHEEL_SLIP_FRACTION`` s on x, y and z
+  (wheel slip and radius error); the pitch is measured (:data:`WHEEL_PITCH_VARIANCE`); roll and
+  yaw are not measured (:data:`UNMEASURED_VARIANCE`). The twist: ``WHEEL_BASE_M_S`` +
+  ``WHEEL_SLIP_FRACTION`` |v| on the linear axes, the pitch rate as the pitch, the other rates
+  unmeasured.
 """
 
 from __future__ import annotations
@@ -36,6 +47,33 @@ if TYPE_CHECKING:
 
 IN_CONTACT_N = 1e-3
 """A simulated wheel is in contact when its normal force is above this (N)."""
+SIM_VARIANCE = 1e-6
+"""Every diagonal entry of the simulated (ground-truth) odometry's covariances (m^2, rad^2, (m/s)^2, (rad/s)^2)."""
+WHEEL_BASE_M = 0.01
+WHEEL_SLIP_FRACTION = 0.02
+"""Wheel odometry: position standard deviation WHEEL_BASE_M + WHEEL_SLIP_FRACTION * path length (m)."""
+WHEEL_BASE_M_S = 0.005
+"""Wheel odometry: linear-velocity standard deviation WHEEL_BASE_M_S + WHEEL_SLIP_FRACTION * |v| (m/s)."""
+WHEEL_PITCH_VARIANCE = 1e-4
+"""Wheel odometry: the pitch and its rate, from the suspension sensors (rad^2, (rad/s)^2)."""
+UNMEASURED_VARIANCE = 1e6
+"""Roll and yaw (and their rates) of the wheel odometry: not measured."""
+
+
+def diagonal(values: tuple[float, float, float, float, float, float]) -> tuple[float, ...]:
+    """A 6 x 6 row-major covariance with ``values`` on its diagonal."""
+    return tuple(values[k // 6] if k // 6 == k % 6 else 0.0 for k in range(36))
+
+
+SIM_COVARIANCE = diagonal((SIM_VARIANCE,) * 6)
+
+
+def wheel_covariances(path_m: float, speed_m_s: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(pose, twist) covariances of the wheel odometry after ``path_m`` driven, at ``speed_m_s``."""
+    p = (WHEEL_BASE_M + WHEEL_SLIP_FRACTION * abs(path_m)) ** 2
+    v = (WHEEL_BASE_M_S + WHEEL_SLIP_FRACTION * abs(speed_m_s)) ** 2
+    u = UNMEASURED_VARIANCE
+    return (diagonal((p, p, p, u, WHEEL_PITCH_VARIANCE, u)), diagonal((v, v, v, u, WHEEL_PITCH_VARIANCE, u)))
 
 
 @dataclass(frozen=True)
@@ -54,6 +92,8 @@ class Odometry:
     v_forward_m_s: float  # in the body frame
     v_up_m_s: float
     pitch_rate_rad_s: float
+    pose_covariance: tuple[float, ...] = SIM_COVARIANCE  # 6 x 6, row-major, ROS axis order (see above)
+    twist_covariance: tuple[float, ...] = SIM_COVARIANCE
 
 
 @dataclass(frozen=True)
@@ -109,6 +149,7 @@ class OutputBuilder:
     def __init__(self, params: RoverParams) -> None:
         self.params = params
         self.odometry: WheelOdometry | None = None
+        self.path_m = 0.0  # path length driven, forwards and back (m)
 
     def build(self, fb: Feedback) -> PlantOutputs:
         return from_snapshot(fb.snapshot) if fb.snapshot is not None else self.measured(fb)
@@ -122,10 +163,16 @@ class OutputBuilder:
         finite = all(math.isfinite(v) for v in speeds + currents)
         if finite and (self.odometry is None or fb.t_s >= self.odometry.t_s):
             absolute = absolute_wheel_speeds(speeds, fb.rocker_rate_rad_s, fb.bogie_rate_rad_s)
+            before = self.odometry
             self.odometry = integrate_odometry(self.odometry, fb.t_s, absolute, self.params.wheel_radius_m,
                                                _finite_or_none(fb.rocker_rad), _finite_or_none(fb.rocker_rate_rad_s))
+            if before is not None:
+                self.path_m += abs(self.odometry.distance_m - before.distance_m)
         o = self.odometry
-        odometry = None if o is None else Odometry(o.x_m, o.z_m, o.pitch_rad, o.speed_m_s, 0.0, o.pitch_rate_rad_s)
+        odometry = None
+        if o is not None:
+            pose_cov, twist_cov = wheel_covariances(self.path_m, o.speed_m_s)
+            odometry = Odometry(o.x_m, o.z_m, o.pitch_rad, o.speed_m_s, 0.0, o.pitch_rate_rad_s, pose_cov, twist_cov)
         contacts = problem = None
         if finite:
             try:

@@ -187,6 +187,7 @@ class PlantNode(Node):
         od.pose.pose.orientation = Quaternion(x=0.0, y=math.sin(-o.pitch_rad / 2), z=0.0, w=math.cos(-o.pitch_rad / 2))
         od.twist.twist.linear.x, od.twist.twist.linear.z = o.v_forward_m_s, o.v_up_m_s  # in base_link
         od.twist.twist.angular.y = -o.pitch_rate_rad_s
+        od.pose.covariance, od.twist.covariance = list(o.pose_covariance), list(o.twist_covariance)
         self.pub_odom.publish(od)
         if self.pub_tf is not None:
             tf = TransformStamped(header=od.header, child_frame_id="base_link")

@@ -17,7 +17,17 @@ from rocker_bogie_sim.hal.checks import (
     startup_problem,
     validate_command,
 )
-from rocker_bogie_sim.hal.outputs import IN_CONTACT_N, OutputBuilder, from_snapshot
+from rocker_bogie_sim.hal.outputs import (
+    IN_CONTACT_N,
+    SIM_VARIANCE,
+    UNMEASURED_VARIANCE,
+    WHEEL_BASE_M,
+    WHEEL_BASE_M_S,
+    WHEEL_PITCH_VARIANCE,
+    WHEEL_SLIP_FRACTION,
+    OutputBuilder,
+    from_snapshot,
+)
 from rocker_bogie_sim.hal.plant_core import PlantConfigError, PlantCore, start_backend
 from rocker_bogie_sim.hal.ticks import PacedClock, TickStats
 from rocker_bogie_sim.physics.params import RoverParams
@@ -140,6 +150,11 @@ def test_snapshot_outputs(params: RoverParams):
     assert math.isclose(math.hypot(o.v_forward_m_s, o.v_up_m_s), math.hypot(s.v_Gx, s.v_Gy), rel_tol=1e-12)
     assert o.v_forward_m_s > 0.05
     assert out.motors.voltage_v == s.voltage and out.problem is None
+    # Ground truth: a small documented variance on every axis, not zeros.
+    for cov in (o.pose_covariance, o.twist_covariance):
+        assert len(cov) == 36
+        assert [cov[7 * k] for k in range(6)] == [SIM_VARIANCE] * 6 and SIM_VARIANCE > 0.0
+        assert all(c == 0.0 for k, c in enumerate(cov) if k % 7)  # off the diagonal
 
 
 def _reading(t_s: float, speed: float = 1.0, current: float = 0.5) -> Feedback:
@@ -162,6 +177,27 @@ def test_measured_outputs_integrate_odometry_and_estimate_contacts(params: Rover
     assert all(math.isnan(v) for v in out.contacts.slip_m_s)
     assert math.isclose(out.motors.torque_nm[0], 0.5 * params.motor.gear_ratio * params.motor.torque_constant_nm_per_a)
     assert b.measured(_reading(10.5)).odometry == out.odometry  # an older reading does not move it back
+
+
+def test_wheel_odometry_covariance_grows_with_the_path_driven(params: RoverParams):
+    b = OutputBuilder(params)
+    b.measured(_reading(0.0))
+    start = b.measured(_reading(0.0)).odometry
+    assert start is not None
+    assert start.pose_covariance[0] == WHEEL_BASE_M ** 2  # nothing driven yet
+    forward = b.measured(_reading(10.0)).odometry  # 10 s at 1 rad/s
+    b.measured(_reading(10.0, speed=-1.0))
+    back = b.measured(_reading(20.0, speed=-1.0)).odometry  # driven back: x returns, the path still grows
+    assert back is not None and abs(back.x_m) < 1e-9
+    assert forward is not None
+    s1 = 10.0 * params.wheel_radius_m
+    assert math.isclose(forward.pose_covariance[0], (WHEEL_BASE_M + WHEEL_SLIP_FRACTION * s1) ** 2, rel_tol=1e-9)
+    assert math.isclose(back.pose_covariance[0], (WHEEL_BASE_M + WHEEL_SLIP_FRACTION * 2 * s1) ** 2, rel_tol=1e-9)
+    for cov in (forward.pose_covariance, back.pose_covariance):
+        x, y, z, roll, pitch, yaw = (cov[7 * k] for k in range(6))
+        assert x == y == z and pitch == WHEEL_PITCH_VARIANCE and roll == yaw == UNMEASURED_VARIANCE
+    assert math.isclose(forward.twist_covariance[0],
+                        (WHEEL_BASE_M_S + WHEEL_SLIP_FRACTION * params.wheel_radius_m) ** 2, rel_tol=1e-9)
 
 
 class Log(list):

@@ -178,6 +178,7 @@ def test_reset_puts_the_rover_back(plant_rtf4):
     n_odom, n_joints = len(h.odom), len(h.joints)
     h.spin_until(lambda: False, 0.3)
     assert abs(h.odom[-1].pose.pose.position.x - 0.344) < 0.02
+    assert h.odom[-1].pose.covariance[0] == h.odom[-1].twist.covariance[35] == 1e-6  # ground truth, not zeros
     assert "reset 1" in future.result().message
     # The pose jumps back, the stamps run on: monotonic across the reset, on odom and joint_states.
     assert len(h.odom) > n_odom and len(h.joints) > n_joints
