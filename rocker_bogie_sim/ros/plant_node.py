@@ -97,8 +97,10 @@ class PlantNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", qos) \
             if self.simulated and c["real_time_factor"] != 1.0 else None
         self.pub_tf = self.create_publisher(TFMessage, "/tf", qos) if TFMessage is not None else None
+        # Best effort: it matches best-effort and reliable publishers alike (a reliable one would not match
+        # the former); the last command_queue_depth commands are kept.
         self.create_subscription(WheelVoltages, "wheel_voltages", self._on_command,
-                                 QoSProfile(depth=c["command_queue_depth"], reliability=ReliabilityPolicy.RELIABLE))
+                                 QoSProfile(depth=c["command_queue_depth"], reliability=ReliabilityPolicy.BEST_EFFORT))
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
         self._stamp0 = self.get_clock().now().nanoseconds * 1e-9
@@ -146,7 +148,7 @@ class PlantNode(Node):
     def _stamp(self) -> Any:
         if not self.simulated:
             return self.get_clock().now().to_msg()
-        t = self.backend.time_s if self.pub_clock is not None else self._stamp0 + self.backend.time_s
+        t = self.core.stamp_time() if self.pub_clock is not None else self._stamp0 + self.core.stamp_time()
         return Time(seconds=t).to_msg()
 
     def _publish(self, now: float, out: outputs.PlantOutputs) -> None:
@@ -185,6 +187,7 @@ class PlantNode(Node):
         od.pose.pose.orientation = Quaternion(x=0.0, y=math.sin(-o.pitch_rad / 2), z=0.0, w=math.cos(-o.pitch_rad / 2))
         od.twist.twist.linear.x, od.twist.twist.linear.z = o.v_forward_m_s, o.v_up_m_s  # in base_link
         od.twist.twist.angular.y = -o.pitch_rate_rad_s
+        od.pose.covariance, od.twist.covariance = list(o.pose_covariance), list(o.twist_covariance)
         self.pub_odom.publish(od)
         if self.pub_tf is not None:
             tf = TransformStamped(header=od.header, child_frame_id="base_link")

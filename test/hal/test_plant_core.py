@@ -17,7 +17,17 @@ from rocker_bogie_sim.hal.checks import (
     startup_problem,
     validate_command,
 )
-from rocker_bogie_sim.hal.outputs import IN_CONTACT_N, OutputBuilder, from_snapshot
+from rocker_bogie_sim.hal.outputs import (
+    IN_CONTACT_N,
+    SIM_VARIANCE,
+    UNMEASURED_VARIANCE,
+    WHEEL_BASE_M,
+    WHEEL_BASE_M_S,
+    WHEEL_PITCH_VARIANCE,
+    WHEEL_SLIP_FRACTION,
+    OutputBuilder,
+    from_snapshot,
+)
 from rocker_bogie_sim.hal.plant_core import PlantConfigError, PlantCore, start_backend
 from rocker_bogie_sim.hal.ticks import PacedClock, TickStats
 from rocker_bogie_sim.physics.params import RoverParams
@@ -140,6 +150,11 @@ def test_snapshot_outputs(params: RoverParams):
     assert math.isclose(math.hypot(o.v_forward_m_s, o.v_up_m_s), math.hypot(s.v_Gx, s.v_Gy), rel_tol=1e-12)
     assert o.v_forward_m_s > 0.05
     assert out.motors.voltage_v == s.voltage and out.problem is None
+    # Ground truth: a small documented variance on every axis, not zeros.
+    for cov in (o.pose_covariance, o.twist_covariance):
+        assert len(cov) == 36
+        assert [cov[7 * k] for k in range(6)] == [SIM_VARIANCE] * 6 and SIM_VARIANCE > 0.0
+        assert all(c == 0.0 for k, c in enumerate(cov) if k % 7)  # off the diagonal
 
 
 def _reading(t_s: float, speed: float = 1.0, current: float = 0.5) -> Feedback:
@@ -164,6 +179,27 @@ def test_measured_outputs_integrate_odometry_and_estimate_contacts(params: Rover
     assert b.measured(_reading(10.5)).odometry == out.odometry  # an older reading does not move it back
 
 
+def test_wheel_odometry_covariance_grows_with_the_path_driven(params: RoverParams):
+    b = OutputBuilder(params)
+    b.measured(_reading(0.0))
+    start = b.measured(_reading(0.0)).odometry
+    assert start is not None
+    assert start.pose_covariance[0] == WHEEL_BASE_M ** 2  # nothing driven yet
+    forward = b.measured(_reading(10.0)).odometry  # 10 s at 1 rad/s
+    b.measured(_reading(10.0, speed=-1.0))
+    back = b.measured(_reading(20.0, speed=-1.0)).odometry  # driven back: x returns, the path still grows
+    assert back is not None and abs(back.x_m) < 1e-9
+    assert forward is not None
+    s1 = 10.0 * params.wheel_radius_m
+    assert math.isclose(forward.pose_covariance[0], (WHEEL_BASE_M + WHEEL_SLIP_FRACTION * s1) ** 2, rel_tol=1e-9)
+    assert math.isclose(back.pose_covariance[0], (WHEEL_BASE_M + WHEEL_SLIP_FRACTION * 2 * s1) ** 2, rel_tol=1e-9)
+    for cov in (forward.pose_covariance, back.pose_covariance):
+        x, y, z, roll, pitch, yaw = (cov[7 * k] for k in range(6))
+        assert x == y == z and pitch == WHEEL_PITCH_VARIANCE and roll == yaw == UNMEASURED_VARIANCE
+    assert math.isclose(forward.twist_covariance[0],
+                        (WHEEL_BASE_M_S + WHEEL_SLIP_FRACTION * params.wheel_radius_m) ** 2, rel_tol=1e-9)
+
+
 class Log(list):
     def __call__(self, level: str, message: str) -> None:
         self.append((level, message))
@@ -175,6 +211,8 @@ def test_sim_core_drives_watches_and_resets(params: RoverParams):
     log = Log()
     core = PlantCore(params, cfg, backend, now_s=0.0, log=log)
     try:
+        # Idle (0 V, no commands) is normal: OK with a message, not WARN.
+        assert core.diagnostics(1.0)[:2] == ("OK", "idle: no wheel_voltages yet, motors at 0 V")
         assert core.startup_line().startswith(f"plant up: backend sim ({backend.plant.model.engine} equations), "
                                               f"terrain flat, physics 1000 Hz, publishing 100 Hz")
         assert core.command(WHEELS, [9.5, 9.5, 9.5], now_s=0.0)
@@ -192,17 +230,28 @@ def test_sim_core_drives_watches_and_resets(params: RoverParams):
         assert out.motors.voltage_v == [9.5, 9.5, 9.5]
         assert math.isclose(backend.time_s, 0.4, abs_tol=0.011)
         assert not core.watchdog_active
-        out, _ = core.tick(0.4 + cfg["command_timeout_s"] + 0.02)  # no command for longer than the timeout
+        assert core.diagnostics(1.0)[:2] == ("OK", "running")
+        for k in range(41, 93):  # 0.52 s of ticks without a command: longer than the timeout
+            out, _ = core.tick(k * 0.01)
         assert core.watchdog_active and out is not None and out.motors.voltage_v == [0.0, 0.0, 0.0]
         assert ("warning", "no wheel_voltages for 0.5 s: motors at 0 V") in log
         level, message, values = core.diagnostics(1.0)
-        assert (level, message) == ("WARN", "watchdog: motors at 0 V") and values["commands_rejected"] == "2"
+        assert (level, message) == ("OK", "idle: no wheel_voltages for 0.5 s, motors at 0 V")
+        assert values["commands_rejected"] == "2" and values["watchdog_active"] == "True"
         t_s = backend.time_s
         rtf, fields = core.status(1.0)  # the window started at 0 s
         assert rtf == t_s and fields["sim_time"] == t_s and fields["real_time_factor"] == t_s
-        assert fields["commands_accepted"] == 41 and fields["ticks"] == 40 and fields["watchdog_active"]
-        assert core.reset(2.0) == (True, "rover back at x_rear = 0 m")
-        assert backend.time_s == 0.0
+        assert fields["commands_accepted"] == 41 and fields["ticks"] == 91 and fields["watchdog_active"]
+        assert fields["overruns"] == 0
+        t_before = core.stamp_time()
+        assert core.reset(2.0) == (True, "rover back at x_rear = 0 m (reset 1): the odometry pose jumps, the "
+                                         "stamps run on")
+        assert backend.time_s == 0.0 and core.stamp_time() == t_before  # the stamps do not go back
+        assert core.diagnostics(1.0)[2]["resets"] == "1"
+        core.command(WHEELS, [9.5, 9.5, 9.5], now_s=2.0)
+        core.tick(2.01)
+        core.tick(2.02)
+        assert core.stamp_time() > t_before
     finally:
         backend.close()
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import subprocess
 import time
@@ -149,6 +150,18 @@ def test_ten_thousand_fuzzed_commands_leave_the_node_alive_and_counted(plant_rtf
     assert len(h.odom) > n_odom + 10  # still publishing
 
 
+def test_a_best_effort_publisher_drives_the_rover(plant_rtf4):
+    _, h = plant_rtf4
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    pub = h.node.create_publisher(h.WheelVoltages, "wheel_voltages",
+                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    accepted = h.status[-1].commands_accepted if h.status else 0
+    assert h.spin_until(lambda: bool(h.status) and h.status[-1].commands_accepted > accepted + 10
+                        and h.odom[-1].twist.twist.linear.x > 0.1, 20.0,
+                        every=lambda: pub.publish(h.WheelVoltages(names=WHEELS, volts=[9.5] * 3)))
+
+
 def test_reset_puts_the_rover_back(plant_rtf4):
     _, h = plant_rtf4
     from std_srvs.srv import Trigger
@@ -162,15 +175,30 @@ def test_reset_puts_the_rover_back(plant_rtf4):
     future = client.call_async(Trigger.Request())
     h.spin_until(future.done, 10.0)
     assert future.result().success
+    n_odom, n_joints = len(h.odom), len(h.joints)
     h.spin_until(lambda: False, 0.3)
     assert abs(h.odom[-1].pose.pose.position.x - 0.344) < 0.02
+    assert h.odom[-1].pose.covariance[0] == h.odom[-1].twist.covariance[35] == 1e-6  # ground truth, not zeros
+    assert "reset 1" in future.result().message
+    # The pose jumps back, the stamps run on: monotonic across the reset, on odom and joint_states.
+    assert len(h.odom) > n_odom and len(h.joints) > n_joints
+    for topic in (h.odom, h.joints):
+        stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in topic]
+        assert all(b > a for a, b in itertools.pairwise(stamps)), "a stamp went back"
 
 
 def test_sigterm_is_a_clean_exit():
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
     proc = start_plant()
     h = Harness()
+    diag: list[Any] = []
+    h.node.create_subscription(DiagnosticArray, "/diagnostics",
+                               lambda m: diag.extend(s for s in m.status if s.name == "plant"), 10)
     try:
-        assert h.spin_until(lambda: len(h.odom) > 0, 30.0)
+        assert h.spin_until(lambda: len(h.odom) > 0 and bool(diag), 30.0)
+        # Never commanded: 0 V and idle is normal, OK with a message.
+        assert (diag[-1].level, diag[-1].message) == (DiagnosticStatus.OK, "idle: no wheel_voltages yet, motors at 0 V")
     finally:
         h.close()
     proc.terminate()
@@ -217,6 +245,32 @@ def set_parameter(h: Harness, name: str, value: Any, node: str = "plant") -> Any
     assert h.spin_until(future.done, 10.0)
     h.node.destroy_client(client)
     return future.result().results[0]
+
+
+def test_floating_point_parameters_take_integers_at_start_and_at_run_time():
+    # The example: `ros2 param set /plant voltage_limit 10` failed with "expected DOUBLE got INTEGER".
+    from rocker_bogie_msgs.msg import MotorStates
+
+    proc = start_plant("voltage_limit:=5", "real_time_factor:=2")
+    h = Harness()
+    motors: list[Any] = []
+    h.node.create_subscription(MotorStates, "motor_states", motors.append, 10)
+    try:
+        # 20 V commanded: the motors get the integer limit given at start.
+        assert h.spin_until(lambda: bool(motors) and list(motors[-1].voltage) == [5.0] * 3, 30.0,
+                            every=lambda: h.send([20.0] * 3)), motors[-1].voltage if motors else "no motor_states"
+        result = set_parameter(h, "voltage_limit", 10)
+        assert result.successful, result.reason
+        assert h.spin_until(lambda: list(motors[-1].voltage) == [10.0] * 3, 10.0, every=lambda: h.send([20.0] * 3))
+        result = set_parameter(h, "voltage_limit", 49)  # the range holds for integers too
+        assert not result.successful
+        result = set_parameter(h, "command_timeout_s", "ten")
+        assert not result.successful and "command_timeout_s" in result.reason
+        assert proc.poll() is None
+    finally:
+        h.close()
+        proc.terminate()
+        proc.wait(timeout=15)
 
 
 def test_clock_parameters_at_run_time_are_refused_and_the_plant_keeps_running():
