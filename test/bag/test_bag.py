@@ -32,7 +32,9 @@ def joint_state(conv: Converter, k: int):
                      "name": ["rocker", "bogie"], "position": [0.001 * k, -0.5], "velocity": [1.0, 2.0]})
 
 
-def write_bag(path: Path, store, n: int = 500, **kw) -> BagWriter:
+def write_bag(path: Path, store, n: int = 500, flush_every: int | None = None, **kw) -> BagWriter:
+    """``n`` joint states and one contact-forces message every 10, flushed every ``flush_every``
+    joint states (several chunks, as a recorder flushing every second writes them); left open."""
     conv = Converter(store)
     bag = BagWriter(path, store=store, **kw)
     bag.add_topic("/joint_states", JS)
@@ -43,6 +45,8 @@ def write_bag(path: Path, store, n: int = 500, **kw) -> BagWriter:
             bag.write("/contact_forces", k * 1_000_000, conv(CF, {"wheels": [
                 {"wheel": w, "normal_force": 50.0 + k, "slip": 0.01, "in_contact": True}
                 for w in ("front", "middle", "rear")]}))
+        if flush_every and k % flush_every == flush_every - 1:
+            bag.flush()
     return bag
 
 

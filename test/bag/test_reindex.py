@@ -17,16 +17,14 @@ from pathlib import Path
 import pytest
 import yaml
 
-from rocker_bogie_sim.bag.convert import Converter
 from rocker_bogie_sim.bag.reader import read_bag
 from rocker_bogie_sim.bag.repair import reindex
 from rocker_bogie_sim.bag.types import make_typestore, source_msg_dir
-from rocker_bogie_sim.bag.writer import BagWriter
 from rocker_bogie_sim.cli import main
 
 from ..conftest import REPO, VENV
 from ..independent import scan_mcap, sqlite_rows
-from .test_bag import CF, JS, joint_state, write_bag
+from .test_bag import write_bag
 
 CLI = VENV / "bin" / "rocker-bogie"
 N = 3000  # joint states; one contact-forces message every 10 of them
@@ -41,20 +39,10 @@ def store():
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory, store) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("bags")
-    conv = Converter(store)
     out = {}
     for storage in ("mcap", "sqlite3"):
         path = root / storage / "bag"
-        bag = BagWriter(path, storage=storage, store=store, flush_interval_s=None, custom_data=CUSTOM)
-        bag.add_topic("/joint_states", JS)
-        bag.add_topic("/contact_forces", CF)
-        for k in range(N):
-            bag.write("/joint_states", k * 1_000_000, joint_state(conv, k))
-            if k % 10 == 0:
-                bag.write("/contact_forces", k * 1_000_000, conv(CF, {"wheels": [
-                    {"wheel": w, "normal_force": 50.0 + k, "in_contact": True} for w in ("front", "middle", "rear")]}))
-            if k % 300 == 299:  # several chunks, as a recorder flushing every second writes them
-                bag.flush()
+        bag = write_bag(path, store, n=N, flush_every=300, storage=storage, flush_interval_s=None, custom_data=CUSTOM)
         bag.close()
         out[storage] = path
     return out
