@@ -34,7 +34,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..physics.kinematics import Pose, differential_pitch, points
-from ..physics.motor import wheel_torque_nm as wheel_torque_nm  # re-exported
+from ..physics.motor import wheel_torque_nm
 from ..physics.params import WHEELS, MotorParams, RoverParams
 from ..physics.settle import Settled, settle
 from ..physics.statics import equilibrium_system

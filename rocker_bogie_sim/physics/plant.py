@@ -12,7 +12,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from .motor import reflected_inertia_kg_m2, wheel_torque_nm
-from .params import WHEEL_ORDER as WHEEL_ORDER  # re-exported: the nodes take it from here
 from .params import WHEELS, RoverParams
 from .rover_model import build_model
 from .simulate import Stepper, start_state

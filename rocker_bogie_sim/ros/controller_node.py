@@ -38,8 +38,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from .. import params_schema as schema  # noqa: E402
 from ..control.wheel import SpeedController  # noqa: E402
 from ..errors import RockerBogieError  # noqa: E402
-from ..physics.params import load_params  # noqa: E402
-from ..physics.plant import WHEEL_ORDER  # noqa: E402
+from ..physics.params import WHEEL_ORDER, load_params  # noqa: E402
 from .parameters import declare_all, descriptor, usage  # noqa: E402
 from .spin import run_node  # noqa: E402
 

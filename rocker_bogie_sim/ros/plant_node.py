@@ -54,8 +54,11 @@ from ..hal import (  # noqa: E402
 )
 from ..hal.checks import SIM_TIME_REFUSED, change_problem, startup_problem  # noqa: E402
 from ..hal.plant_core import PlantConfigError, PlantCore, start_backend  # noqa: E402
-from ..physics.params import RoverParams, load_params  # noqa: E402
-from ..physics.plant import WHEEL_ORDER  # noqa: E402
+from ..physics.params import (  # noqa: E402
+    WHEEL_ORDER,
+    RoverParams,
+    load_params,
+)
 from .parameters import declare_all, descriptor, usage  # noqa: E402
 from .spin import run_node  # noqa: E402
 

@@ -14,8 +14,8 @@ from rocker_bogie_sim.hal.estimate import (
     integrate_odometry,
     joint_states,
     rolling_coefficient,
-    wheel_torque_nm,
 )
+from rocker_bogie_sim.physics.motor import wheel_torque_nm
 from rocker_bogie_sim.physics.params import RoverParams
 
 STANDING = [0.0, 0.0, 0.0]  # wheel speeds: tanh(0) = 0, no friction or rolling resistance acts
