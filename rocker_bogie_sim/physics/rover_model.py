@@ -55,7 +55,7 @@ from .bondgraph.core import BondGraph
 from .bondgraph.native import NativeModel, build_native, c_source
 from .motor import reflected_inertia_kg_m2
 from .params import WHEELS, RoverParams
-from .terrain import Terrain
+from .terrain import Terrain, flat
 
 SLOTS = ("1", "2")
 """Contact slots per wheel: a wheel in a corner touches two features (floor and wall) at once."""
@@ -204,11 +204,11 @@ def build_graph(params: RoverParams) -> BondGraph:
     g.add("1_Gy", "1", doc="body CoM velocity along Y (m/s)", group="body")
     g.add("1_rho", "1", doc="rocker = body angular velocity (rad/s)", group="body")
     g.add("1_psi", "1", doc="bogie absolute angular velocity (rad/s)", group="bogie")
-    g.add("I_mx", "I", inertia=p.mass_kg, doc=f"body mass {p.mass_kg} kg", group="body")
-    g.add("I_my", "I", inertia=p.mass_kg, doc=f"body mass {p.mass_kg} kg", group="body")
-    g.add("I_J", "I", inertia=p.pitch_inertia_kg_m2, doc="body pitch inertia about G (kg m^2)", group="body")
-    g.add("I_bogie", "I", inertia=p.links.bogie_inertia_kg_m2, doc="bogie inertia about K (kg m^2)", group="bogie")
-    g.add("Se_weight", "Se", law=f"-{p.mass_kg * p.gravity_m_s2!r}", doc="weight m g (N)", group="body")
+    g.add("I_mx", "I", inertia="mass_kg", doc=f"body mass {p.mass_kg} kg", group="body")
+    g.add("I_my", "I", inertia="mass_kg", doc=f"body mass {p.mass_kg} kg", group="body")
+    g.add("I_J", "I", inertia="pitch_inertia_kg_m2", doc="body pitch inertia about G (kg m^2)", group="body")
+    g.add("I_bogie", "I", inertia="bogie_inertia_kg_m2", doc="bogie inertia about K (kg m^2)", group="bogie")
+    g.add("Se_weight", "Se", law="-weight_n", doc="weight m g (N)", group="body")
     g.add("Se_Fx", "Se", law="F_x", doc="external force F_x at G (N)", group="body")
     g.add("Se_Fy", "Se", law="F_y", doc="external force F_y at G (N)", group="body")
     g.add("Se_M", "Se", law="M_z", doc="external moment M at G (N m)", group="body")
@@ -225,11 +225,10 @@ def build_graph(params: RoverParams) -> BondGraph:
     # ---- bogie relative angle and end stops
     g.add("0_beta", "0", doc="bogie joint torque (common effort)", group="bogie")
     g.add("1_beta", "1", doc="bogie relative angular velocity beta' = psi' - rho' (rad/s)", group="bogie")
-    ls = p.links
-    g.add("C_stop", "C", law=f"{ls.bogie_stop_stiffness_nm_per_rad!r} * over_beta",
-          energy=f"0.5 * {ls.bogie_stop_stiffness_nm_per_rad!r} * over_beta * over_beta",
+    g.add("C_stop", "C", law="stop_k_nm_per_rad * over_beta",
+          energy="0.5 * stop_k_nm_per_rad * over_beta * over_beta",
           doc="bogie end stops: unilateral spring on the overshoot of beta (N m/rad)", group="bogie")
-    g.add("R_stop", "R", law=f"{ls.bogie_stop_damping_nm_s_per_rad2!r} * fabs(over_beta) * f",
+    g.add("R_stop", "R", law="stop_c_nm_s_per_rad2 * fabs(over_beta) * f",
           doc="bogie end stops: Hunt-Crossley damper (N m s/rad^2)", group="bogie")
     g.bond("1_psi", "0_beta")
     g.bond("0_beta", "1_rho")
@@ -269,20 +268,20 @@ def build_graph(params: RoverParams) -> BondGraph:
                 g.bond(f"MTF_{frame}{c}{axis}", f"0_{frame}{c}")
             g.bond(f"0_t{c}", f"1_t{c}")
             g.bond(f"0_n{c}", f"1_n{c}")
-            g.add(f"C_ground{c}", "C", law=f"-{gr.stiffness_n_per_m!r} * pen_{c}",
-                  energy=f"0.5 * {gr.stiffness_n_per_m!r} * pen_{c} * pen_{c}",
+            g.add(f"C_ground{c}", "C", law=f"-ground_k_n_per_m * pen_{c}",
+                  energy=f"0.5 * ground_k_n_per_m * pen_{c} * pen_{c}",
                   doc=f"ground stiffness {gr.stiffness_n_per_m:g} N/m on the penetration (unilateral)", group=grp)
             g.add(f"R_ground{c}", "R",
-                  law=f"fmin({gr.damping_n_s_per_m2!r} * pen_{c} * f, {gr.stiffness_n_per_m!r} * pen_{c})",
+                  law=f"fmin(ground_c_n_s_per_m2 * pen_{c} * f, ground_k_n_per_m * pen_{c})",
                   doc=f"ground Hunt-Crossley damping {gr.damping_n_s_per_m2:g} N s/m^2 (never pulls)", group=grp)
             g.bond(f"1_n{c}", f"C_ground{c}", name=f"gC{c}")
             g.bond(f"1_n{c}", f"R_ground{c}", name=f"gR{c}")
             g.add(f"0_slip{c}", "0", doc=f"traction force at {w}, contact {k} (common effort)", group=grp)
             g.add(f"1_slip{c}", "1", doc=f"slip velocity r omega - v_t at {w}, contact {k} (m/s)", group=grp)
             g.add(f"R_traction{c}", "R",
-                  law=f"{gr.friction_coefficient!r} * N_{c} * tanh(f / {gr.slip_velocity_m_s!r})",
+                  law=f"mu * N_{c} * tanh(f / slip_velocity_m_s)",
                   doc=f"traction: regularised Coulomb, mu = {gr.friction_coefficient:g}", group=grp)
-            g.add(f"TF_r{c}", "TF", modulus=repr(r), doc=f"wheel radius {r} m", group=grp)
+            g.add(f"TF_r{c}", "TF", modulus="wheel_radius_m", doc=f"wheel radius {r} m", group=grp)
             g.bond(f"TF_r{c}", f"0_slip{c}")
             g.bond(f"0_slip{c}", f"1_t{c}")
             g.bond(f"0_slip{c}", f"1_slip{c}")
@@ -294,14 +293,12 @@ def build_graph(params: RoverParams) -> BondGraph:
         g.add(f"0_w{w}", "0", doc=f"torque between wheel {w} and its link (common effort, N m)", group=mgrp)
         g.add(f"1_r{w}", "1", doc=f"wheel {w} angular velocity relative to its link (rad/s): the gear output",
               group=mgrp)
-        g.add(f"I_w{w}", "I", inertia=j_eq,
+        g.add(f"I_w{w}", "I", inertia="wheel_inertia_eq_kg_m2",
               doc=f"wheel + reflected rotor inertia {j_eq:.4g} kg m^2, on the relative motion", group=mgrp)
-        eps_w = gr.wheel_speed_rad_s
-        g.add(f"R_roll{w}", "R", law=f"{gr.rolling_resistance * r!r} * (N_{w}1 + N_{w}2) * tanh(f / {eps_w!r})",
+        g.add(f"R_roll{w}", "R", law=f"rolling_m * (N_{w}1 + N_{w}2) * tanh(f / wheel_speed_rad_s)",
               doc=f"rolling resistance {gr.rolling_resistance:g} N r", group=mgrp)
-        loss = f"{(1.0 - m.gear_efficiency) * n * m.torque_constant_nm_per_a!r} * fabs(p_I_L{w} / " \
-               f"{m.inductance_h!r})"
-        g.add(f"R_gear{w}", "R", law=f"({n * m.coulomb_friction_nm!r} + {loss}) * tanh(f / {eps_w!r})",
+        loss = f"gear_loss_nm_per_a * fabs(p_I_L{w} / inductance_h)"
+        g.add(f"R_gear{w}", "R", law=f"(gear_friction_nm + {loss}) * tanh(f / wheel_speed_rad_s)",
               doc=f"motor Coulomb friction and gear losses (efficiency {m.gear_efficiency:g})", group=mgrp)
         # Wheel speeds count clockwise (forward rolling) and link rates counter-clockwise, so
         # omega_rel = omega_w + omega_link: the motor drives the relative motion, and the common
@@ -317,13 +314,13 @@ def build_graph(params: RoverParams) -> BondGraph:
             g.bond(f"1_w{w}", f"TF_r{w}{k}")
         g.add(f"Se_u{w}", "Se", law=f"u_{w}", doc=f"armature voltage of motor {w} (V)", group=mgrp)
         g.add(f"1_i{w}", "1", doc=f"armature current of motor {w} (A)", group=mgrp)
-        g.add(f"I_L{w}", "I", inertia=m.inductance_h, doc=f"armature inductance {m.inductance_h:g} H", group=mgrp)
-        g.add(f"R_a{w}", "R", law=f"{m.resistance_ohm!r} * f", doc=f"armature resistance {m.resistance_ohm} ohm",
+        g.add(f"I_L{w}", "I", inertia="inductance_h", doc=f"armature inductance {m.inductance_h:g} H", group=mgrp)
+        g.add(f"R_a{w}", "R", law="resistance_ohm * f", doc=f"armature resistance {m.resistance_ohm} ohm",
               group=mgrp)
-        g.add(f"GY_k{w}", "GY", modulus=repr(m.torque_constant_nm_per_a),
+        g.add(f"GY_k{w}", "GY", modulus="torque_constant_nm_per_a",
               doc=f"torque constant {m.torque_constant_nm_per_a} N m/A", group=mgrp)
         g.add(f"1_m{w}", "1", doc=f"motor {w} shaft speed (rad/s)", group=mgrp)
-        g.add(f"TF_n{w}", "TF", modulus=repr(1.0 / n), doc=f"gear ratio {n:g}:1", group=mgrp)
+        g.add(f"TF_n{w}", "TF", modulus="inverse_gear_ratio", doc=f"gear ratio {n:g}:1", group=mgrp)
         g.bond(f"Se_u{w}", f"1_i{w}")
         g.bond(f"1_i{w}", f"I_L{w}")
         g.bond(f"1_i{w}", f"R_a{w}")
@@ -334,24 +331,58 @@ def build_graph(params: RoverParams) -> BondGraph:
     return g
 
 
-def _signals(params: RoverParams) -> list[Assign]:
-    geom = params.geometry
-    r = params.wheel_radius_m
+POINT_VECTORS = (("G", "C"), ("G", "K"), ("G", "D"), ("K", "A"), ("K", "B"))
+"""Link vectors (base, point) of the nominal geometry the equations turn with rho or psi."""
+
+
+def model_parameters(params: RoverParams) -> dict[str, float]:
+    """The numeric parameters of the rover's equations, by name, in the order of the parameter array
+    ``P`` of the generated code. Their values are not in the generated source: one compiled model
+    serves every parameter value (friction, voltage, geometry, motor, ground)."""
+    p = params
+    m, gr, ls, r = p.motor, p.ground, p.links, p.wheel_radius_m
+    n = m.gear_ratio
+    out = {
+        "mass_kg": p.mass_kg, "pitch_inertia_kg_m2": p.pitch_inertia_kg_m2,
+        "bogie_inertia_kg_m2": ls.bogie_inertia_kg_m2, "weight_n": p.mass_kg * p.gravity_m_s2,
+        "stop_k_nm_per_rad": ls.bogie_stop_stiffness_nm_per_rad,
+        "stop_c_nm_s_per_rad2": ls.bogie_stop_damping_nm_s_per_rad2,
+        "ground_k_n_per_m": gr.stiffness_n_per_m, "ground_c_n_s_per_m2": gr.damping_n_s_per_m2,
+        "mu": gr.friction_coefficient, "slip_velocity_m_s": gr.slip_velocity_m_s, "wheel_radius_m": r,
+        "wheel_inertia_eq_kg_m2": reflected_inertia_kg_m2(p), "rolling_m": gr.rolling_resistance * r,
+        "wheel_speed_rad_s": gr.wheel_speed_rad_s,
+        "gear_loss_nm_per_a": (1.0 - m.gear_efficiency) * n * m.torque_constant_nm_per_a,
+        "inductance_h": m.inductance_h, "gear_friction_nm": n * m.coulomb_friction_nm,
+        "resistance_ohm": m.resistance_ohm, "torque_constant_nm_per_a": m.torque_constant_nm_per_a,
+        "inverse_gear_ratio": 1.0 / n,
+        "beta_lo_rad": p.limits.bogie_rad[0], "beta_hi_rad": p.limits.bogie_rad[1],
+        # stiff rates (1/s) of the real-time stepper
+        "rate_l_per_s": m.resistance_ohm / m.inductance_h,
+        "k_tr_wheel": r ** 2 * gr.friction_coefficient / gr.slip_velocity_m_s,
+        "k_tr_s_per_m": gr.friction_coefficient / gr.slip_velocity_m_s,
+        "k_tr_mass": gr.friction_coefficient / gr.slip_velocity_m_s / p.mass_kg,
+    }
+    for base, name in POINT_VECTORS:
+        vx, vy = (float(v) for v in p.geometry.vec(base, name))
+        out[f"v_{base}{name}_x_m"], out[f"v_{base}{name}_y_m"] = vx, vy
+    return out
+
+
+def _signals() -> list[Assign]:
     out = [Assign(("G_x",), "x_G", "geometry"), Assign(("G_y",), "y_G", "geometry"),
            Assign(("c_rho",), "cos(rho)", "geometry"), Assign(("s_rho",), "sin(rho)", "geometry"),
            Assign(("c_psi",), "cos(psi)", "geometry"), Assign(("s_psi",), "sin(psi)", "geometry")]
     # Rocker/body points turn with rho about G; bogie points with psi about K.
     for names, base, c, sn in (((*BODY_POINTS, "D"), "G", "c_rho", "s_rho"), (BOGIE_POINTS, "K", "c_psi", "s_psi")):
         for name in names:
-            vx, vy = (float(v) for v in geom.vec(base, name))
-            out.append(Assign((f"d{name}x",), f"{c} * {vx!r} - {sn} * {vy!r}", "geometry"))
-            out.append(Assign((f"d{name}y",), f"{sn} * {vx!r} + {c} * {vy!r}", "geometry"))
+            vx, vy = f"v_{base}{name}_x_m", f"v_{base}{name}_y_m"
+            out.append(Assign((f"d{name}x",), f"{c} * {vx} - {sn} * {vy}", "geometry"))
+            out.append(Assign((f"d{name}y",), f"{sn} * {vx} + {c} * {vy}", "geometry"))
             out.append(Assign((f"{name}_x",), f"{base}_x + d{name}x", "geometry"))
             out.append(Assign((f"{name}_y",), f"{base}_y + d{name}y", "geometry"))
             out.append(Assign((f"lever_{name}x",), f"-d{name}y", "geometry"))
             out.append(Assign((f"lever_{name}y",), f"d{name}x", "geometry"))
-    lo, hi = params.limits.bogie_rad
-    out.append(Assign(("over_beta",), f"fmax(psi - rho - {hi!r}, 0.0) + fmin(psi - rho - {lo!r}, 0.0)",
+    out.append(Assign(("over_beta",), "fmax(psi - rho - beta_hi_rad, 0.0) + fmin(psi - rho - beta_lo_rad, 0.0)",
                       "bogie stops"))
     for w in WHEELS:
         targets = tuple(f"{q}_{w}{k}" for k in SLOTS for q in ("dist", "nx", "ny"))
@@ -360,18 +391,14 @@ def _signals(params: RoverParams) -> list[Assign]:
             c = f"{w}{k}"
             out.append(Assign((f"ca_{c}",), f"ny_{c}", f"contact angle at {w} ({k}): cos a"))
             out.append(Assign((f"sa_{c}",), f"-nx_{c}", f"contact angle at {w} ({k}): sin a"))
-            out.append(Assign((f"pen_{c}",), f"fmax({r!r} - dist_{c}, 0.0)", f"penetration at {w} ({k})"))
+            out.append(Assign((f"pen_{c}",), f"fmax(wheel_radius_m - dist_{c}, 0.0)", f"penetration at {w} ({k})"))
             out.append(Assign((f"N_{c}",), f"-(e_gC{c} + e_gR{c})", f"normal force at {w} ({k})"))
     return out
 
 
-def build_model(params: RoverParams, terrain: Terrain, native: bool | None = None) -> RoverModel:
-    """Assemble, assign causality and generate the rover's equations for a terrain.
-
-    ``native``: compile the C engine (default: yes unless ROCKER_BOGIE_NATIVE=0); it falls
-    back to Python when no C compiler works.
-    """
-    g = build_graph(params)
+def _spec(params: RoverParams) -> ModelSpec:
+    """The signals, probes and stiff rates of the rover's equations: expressions of the parameters'
+    names only, so the generated code is the same for every parameter value."""
     probes: dict[str, str] = {}
     for w in WHEELS:
         # Totals over the two contact slots; alpha, slip and penetration of the main contact.
@@ -389,45 +416,64 @@ def build_model(params: RoverParams, terrain: Terrain, native: bool | None = Non
     for name in ("K", "D"):
         probes[f"x_{name}"] = f"{name}_x"
         probes[f"y_{name}"] = f"{name}_y"
-    m = params.motor
-    gr = params.ground
-    j_eq = reflected_inertia_kg_m2(params)
     stiff = {}
     for w in WHEELS:
-        stiff[f"I_L{w}"] = repr(m.resistance_ohm / m.inductance_h)
+        stiff[f"I_L{w}"] = "rate_l_per_s"
         # Traction stiffness seen by the wheel: d(r T)/d(omega) = r^2 mu N / v_eps.
-        stiff[f"I_w{w}"] = (f"{params.wheel_radius_m ** 2 * gr.friction_coefficient / gr.slip_velocity_m_s!r}"
-                            f" * (N_{w}1 + N_{w}2) / {j_eq!r}")
+        stiff[f"I_w{w}"] = f"k_tr_wheel * (N_{w}1 + N_{w}2) / wheel_inertia_eq_kg_m2"
     # Traction stiffness seen by the body: sum_i mu N_i / v_eps along the contact tangents.
-    k_tr = gr.friction_coefficient / gr.slip_velocity_m_s
     cs = [f"{w}{k}" for w in WHEELS for k in SLOTS]
-    stiff["I_mx"] = " + ".join(f"{k_tr / params.mass_kg!r} * N_{c} * ca_{c} * ca_{c}" for c in cs)
-    stiff["I_my"] = " + ".join(f"{k_tr / params.mass_kg!r} * N_{c} * sa_{c} * sa_{c}" for c in cs)
+    stiff["I_mx"] = " + ".join(f"k_tr_mass * N_{c} * ca_{c} * ca_{c}" for c in cs)
+    stiff["I_my"] = " + ".join(f"k_tr_mass * N_{c} * sa_{c} * sa_{c}" for c in cs)
     # Ground damping and traction stiffness about the bogie pivot and the body CoM: lever^2 c / J.
-    r = params.wheel_radius_m
-    c_hc = gr.damping_n_s_per_m2
 
     def lever2(c: str, frm: str) -> str:
-        lx = f"({c[0]}_x - {r!r} * nx_{c} - {frm}_x)"
-        ly = f"({c[0]}_y - {r!r} * ny_{c} - {frm}_y)"
+        lx = f"({c[0]}_x - wheel_radius_m * nx_{c} - {frm}_x)"
+        ly = f"({c[0]}_y - wheel_radius_m * ny_{c} - {frm}_y)"
         return f"({lx} * {lx} + {ly} * {ly})"
 
     def rate(c: str) -> str:
-        return f"({c_hc!r} * pen_{c} + {k_tr!r} * N_{c})"
+        return f"(ground_c_n_s_per_m2 * pen_{c} + k_tr_s_per_m * N_{c})"
 
-    stiff["I_bogie"] = " + ".join(f"{rate(c)} * {lever2(c, 'K')} / {params.links.bogie_inertia_kg_m2!r}"
+    stiff["I_bogie"] = " + ".join(f"{rate(c)} * {lever2(c, 'K')} / bogie_inertia_kg_m2"
                                   for c in cs if c[0] in ("A", "B"))
-    stiff["I_J"] = " + ".join(f"{rate(c)} * {lever2(c, 'G')} / {params.pitch_inertia_kg_m2!r}" for c in cs)
-    spec = ModelSpec(inputs=INPUTS, signals=_signals(params), probes=probes, stiff_rates=stiff,
-                     externals={"terrain_contact": terrain_contact_function(terrain)})
-    compiled = generate(g, spec)
+    stiff["I_J"] = " + ".join(f"{rate(c)} * {lever2(c, 'G')} / pitch_inertia_kg_m2" for c in cs)
+    return ModelSpec(inputs=INPUTS, signals=_signals(), probes=probes, stiff_rates=stiff,
+                     parameters=model_parameters(params))
+
+
+_STRUCTURE: dict[str, tuple[CompiledModel, str]] = {}
+"""The generated rover equations and their C source, once per process (they hold no values)."""
+
+
+def structure(params: RoverParams) -> tuple[CompiledModel, str]:
+    """The rover's generated equations (bound to ``params``' values the first time) and C source,
+    generated once per process: every later model only binds its parameter values and terrain."""
+    if "planar" not in _STRUCTURE:
+        spec = _spec(params)
+        spec.externals = {"terrain_contact": terrain_contact_function(flat())}
+        compiled = generate(build_graph(params), spec)
+        source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters,
+                          terrain_contact_c())
+        _STRUCTURE["planar"] = (compiled, source)
+    return _STRUCTURE["planar"]
+
+
+def build_model(params: RoverParams, terrain: Terrain, native: bool | None = None) -> RoverModel:
+    """The rover's equations for a parameter set and a terrain: generated (and compiled) once per
+    process and model structure, then bound to the parameter values and the terrain.
+
+    ``native``: the C engine (default: yes unless ROCKER_BOGIE_NATIVE=0); it falls back to
+    Python when no C compiler works. The parameters and the terrain reach the C code as arrays, so
+    the compiled library (cached on disk, :mod:`.bondgraph.native`) is the same for every run.
+    """
+    shared, source = structure(params)
+    compiled = shared.bind(model_parameters(params), {"terrain_contact": terrain_contact_function(terrain)})
     if native is None:
         native = os.environ.get("ROCKER_BOGIE_NATIVE", "1") != "0"
     lib = None
     if native:
-        source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters,
-                          terrain_contact_c())
-        lib = build_native(source, terrain_segments(terrain))
+        lib = build_native(source, terrain_segments(terrain), list(compiled.parameters.values()))
     return RoverModel(params=params, terrain=terrain, compiled=compiled, native=lib)
 
 

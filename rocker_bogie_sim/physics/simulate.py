@@ -105,7 +105,7 @@ class Stepper:
         self._n_p = n_p
         self._lam_idx = np.array([c.stiff_rate_index.get(i, -1) for i in range(n_p)])
         # Displacement states whose junction flow is p / inertia of the I on that junction.
-        inertia = {f"p_{e.name}": float(e.inertia or 0.0) for e in c.graph.elements.values() if e.kind == "I"}
+        inertia = {f"p_{e.name}": c.value(e.inertia) for e in c.graph.elements.values() if e.kind == "I"}
         self._disp: list[tuple[int, int, float]] = []
         for k, state in enumerate(c.states[n_p:], start=n_p):
             junction = c.state_origin[state]

@@ -85,3 +85,50 @@ def test_generated_c_source_is_the_same_in_every_process():
         assert p.returncode == 0, p.stderr
         digests.add(p.stdout.strip())
     assert len(digests) == 1, digests
+
+
+def _variant(mu: float, pivot_x_m: float, voltage_free_mass_kg: float):
+    """The default rover with another friction, pivot position and mass."""
+    import dataclasses
+
+    p = PARAMS
+    geom = dataclasses.replace(p.geometry, K=(pivot_x_m, p.geometry.K[1]))
+    return dataclasses.replace(p, geometry=geom, mass_kg=voltage_free_mass_kg,
+                               ground=dataclasses.replace(p.ground, friction_coefficient=mu))
+
+
+def test_one_compiled_library_serves_every_parameter_value():
+    """The parameters reach the C code as an array: other friction, geometry and mass values (and
+    another terrain) load the same library, compile nothing, and still compute what the generated
+    Python computes with those values, bit for bit."""
+    from rocker_bogie_sim.physics.bondgraph import native
+    from rocker_bogie_sim.physics.rover_model import model_parameters, structure
+
+    build_model(PARAMS, flat())  # the library exists from here on
+    before = native.compile_count()
+    variants = [_variant(0.3137, 0.47, 21.25), _variant(0.91, 0.55, 14.0)]
+    libs = set()
+    for k, p in enumerate(variants):
+        model = build_model(p, step(0.06 + 0.03 * k, 0.9))
+        assert model.engine == "c"
+        libs.add(model.native.library)  # type: ignore[union-attr]
+        x0 = start_state(model, 0.0)
+        u = np.array([9.5, 9.0, 8.5, 1.0, -2.0, 0.3])
+        d_py, d_c = np.empty(len(x0)), np.empty(len(x0))
+        p_py, p_c = np.empty(len(model.compiled.probes)), np.empty(len(model.compiled.probes))
+        for x in (x0, x0 + 0.01):
+            model.compiled.rhs(0.0, x, u, d_py, p_py)
+            model.native.rhs(0.0, x, u, d_c, p_c)  # type: ignore[union-attr]
+            assert np.array_equal(d_c, d_py) and np.array_equal(p_c, p_py)
+        assert model.compiled.parameters == model_parameters(p)
+    assert native.compile_count() == before and len(libs) == 1
+    # The source holds names, not values: the friction 0.3137 and the mass 21.25 kg appear nowhere.
+    _, source = structure(PARAMS)
+    assert "0.3137" not in source and "21.25" not in source and "P[" in source
+    # Different parameters give different dynamics (the array is read): the weight term.
+    a, b = (build_model(p, flat()) for p in variants)
+    x = start_state(a, 0.0)
+    da, db = np.empty(len(x)), np.empty(len(x))
+    a.rhs(0.0, x, np.zeros(6), da, None)
+    b.rhs(0.0, x, np.zeros(6), db, None)
+    assert not np.array_equal(da, db)

@@ -108,7 +108,7 @@ def test_the_ball_runs_the_same_in_c_and_python(tmp_path: Path, monkeypatch: pyt
     monkeypatch.setenv("ROCKER_BOGIE_CACHE", str(tmp_path / "rocker_bogie_sim"))
     m = ball_model()
     lib = build_native(c_source(m.equations, m.states, m.inputs, m.parameters, terrain_contact_c()),
-                       terrain_segments(step(0.1, 0.55)))
+                       terrain_segments(step(0.1, 0.55)), list(m.parameters.values()))
     assert lib is not None
     for y in (0.3, 0.199, 0.195, 0.15):  # in the air, touching, pressed in, on the step's edge
         x = np.array([0.4, y])

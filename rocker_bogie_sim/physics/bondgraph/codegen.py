@@ -4,7 +4,9 @@ After causality assignment every bond variable (effort ``e_<bond>``, flow ``f_<b
 exactly one defining equation, written by the element that imposes it (see :mod:`.core`).
 The equations, the model's signals (geometry computed from the displacement states) and the
 state derivatives are sorted by dependency into one sequence of assignments, and compiled
-into a function ``rhs(t, x, u, dx, probes)`` that writes into preallocated arrays. Every
+into a function ``rhs(t, x, u, dx, probes)`` that writes into preallocated arrays. The numeric
+parameters (``ModelSpec.parameters``) appear in the equations by name and come at run time as an
+array (``make_rhs(P, externals)``, :meth:`CompiledModel.bind`), as in the C engine. Every
 line of the generated source names the element that wrote it, so each term of the equations
 can be traced to its junction, modulus or element (``CompiledModel.source``).
 
@@ -15,6 +17,7 @@ that returns several values (the terrain contact).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from collections.abc import Callable, Sequence
@@ -71,7 +74,21 @@ class CompiledModel:
     equations: list[Assign]
     rhs: Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None], None]
     stiff_rate_index: dict[int, int]  # state index -> probe index of its stiff rate
-    parameters: dict[str, float] = field(default_factory=dict)
+    parameters: dict[str, float] = field(default_factory=dict)  # name -> value, in the order of P
+    make_rhs: Callable[[Sequence[float], dict[str, Callable[..., Any]]], Callable[..., None]] | None = None
+
+    def bind(self, parameters: dict[str, float], externals: dict[str, Callable[..., Any]]) -> CompiledModel:
+        """The same equations with other parameter values and externals (no code generation): the
+        generated function takes the parameters as an array ``P``, in the order of :attr:`parameters`."""
+        if list(parameters) != list(self.parameters):
+            raise ValueError("bind: the parameters must be the model's, in its order")
+        assert self.make_rhs is not None
+        values = {k: float(v) for k, v in parameters.items()}
+        return dataclasses.replace(self, parameters=values, rhs=self.make_rhs(list(values.values()), externals))
+
+    def value(self, v: float | str | None) -> float:
+        """An element's number, or the value of the parameter it names."""
+        return self.parameters[v] if isinstance(v, str) else float(v or 0.0)
 
     def derivative(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         dx = np.empty(len(self.states))
@@ -83,6 +100,11 @@ class CompiledModel:
         pr = np.empty(len(self.probes))
         self.rhs(t, x, u, dx, pr)
         return dict(zip(self.probes, pr.tolist(), strict=True))
+
+
+def _value(v: float | str | None) -> str:
+    """A number as a literal, or a parameter's name as it is."""
+    return v if isinstance(v, str) else repr(v)
 
 
 def _signed_sum(terms: list[tuple[int, str]]) -> str:
@@ -120,14 +142,14 @@ def bond_equations(g: BondGraph) -> tuple[list[Assign], dict[str, tuple[str, int
                 eqs.append(Assign((f(b),), f"({el.law})" if not into else f"-({el.law})", el.name))
             elif k == "I":
                 state = f"p_{el.name}"
-                eqs.append(Assign((f(b),), f"{state} / {el.inertia!r}" if into else f"-{state} / {el.inertia!r}",
-                                  el.name))
+                eqs.append(Assign((f(b),), f"{state} / {_value(el.inertia)}" if into else
+                                  f"-{state} / {_value(el.inertia)}", el.name))
                 deriv[state] = (e(b), 1)
             elif k == "C":
                 if el.compliance is not None:
                     state = f"q_{el.name}"
-                    eqs.append(Assign((e(b),), f"{state} / {el.compliance!r}" if into else
-                                      f"-{state} / {el.compliance!r}", el.name))
+                    eqs.append(Assign((e(b),), f"{state} / {_value(el.compliance)}" if into else
+                                      f"-{state} / {_value(el.compliance)}", el.name))
                     deriv[state] = (f(b), 1)
                 else:
                     eqs.append(Assign((e(b),), f"({el.law})" if into else f"-({el.law})", el.name))
@@ -237,9 +259,9 @@ def generate(g: BondGraph, spec: ModelSpec) -> CompiledModel:
             elif el.kind == "R":
                 diss.append(power if b.dst == el.name else f"-({power})")
             elif el.kind == "I":
-                stored.append(f"0.5 * p_{el.name} * p_{el.name} / {el.inertia!r}")
+                stored.append(f"0.5 * p_{el.name} * p_{el.name} / {_value(el.inertia)}")
             elif el.compliance is not None:
-                stored.append(f"0.5 * q_{el.name} * q_{el.name} / {el.compliance!r}")
+                stored.append(f"0.5 * q_{el.name} * q_{el.name} / {_value(el.compliance)}")
             elif el.energy:
                 stored.append(f"({el.energy})")
     probe_exprs["P_source"] = " + ".join(src) or "0.0"
@@ -256,39 +278,52 @@ def generate(g: BondGraph, spec: ModelSpec) -> CompiledModel:
                for i, s in enumerate(states)]
     probes = [Assign((f"__pr_{i}",), expr, f"probe {name}") for i, (name, expr) in enumerate(probe_exprs.items())]
     ordered = _topo([*spec.signals, *eqs, *outputs, *probes], known)
-    source = _python_source(ordered, states, list(spec.inputs), spec.parameters, len(probe_exprs))
+    externals = [a.call[0] for a in ordered if a.call is not None]
+    source = _python_source(ordered, states, list(spec.inputs), spec.parameters, len(probe_exprs),
+                            list(dict.fromkeys(externals)))
     namespace: dict[str, Any] = {"sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tanh": math.tanh,
                                  "exp": math.exp, "atan2": math.atan2, "fabs": abs, "fmax": max, "fmin": min}
-    namespace.update(spec.externals)
     exec(compile(source, "<bond-graph>", "exec"), namespace)
+    make_rhs = namespace["make_rhs"]
+    values = {k: float(v) for k, v in spec.parameters.items()}
     return CompiledModel(graph=g, states=states, state_origin=origin,
                          momentum_states=[s for s in states if s.startswith("p_")], inputs=list(spec.inputs),
-                         probes=list(probe_exprs), source=source, equations=ordered, rhs=namespace["rhs"],
-                         stiff_rate_index=stiff_index, parameters=dict(spec.parameters))
+                         probes=list(probe_exprs), source=source, equations=ordered,
+                         rhs=make_rhs(list(values.values()), dict(spec.externals)),
+                         stiff_rate_index=stiff_index, parameters=values, make_rhs=make_rhs)
 
 
 def _python_source(ordered: list[Assign], states: list[str], inputs: list[str], params: dict[str, float],
-                   n_probes: int) -> str:
-    lines = ["def rhs(t, x, u, dx, probes):"]
+                   n_probes: int, externals: list[str]) -> str:
+    """``make_rhs(P, externals)``: the parameters from the array P (in the order of ``params``) and the
+    external functions bound once, then ``rhs(t, x, u, dx, probes)`` over them."""
+    lines = ["def make_rhs(P, externals):"]
+    lines += [f"    {name} = externals[{name!r}]" for name in externals]
+    if params:
+        lines.append(f"    {', '.join(params)}, = P")
+    else:
+        lines.append("    del P")
+    lines.append("")
+    lines.append("    def rhs(t, x, u, dx, probes):")
     if states:
-        lines.append(f"    {', '.join(states)}, = x" if len(states) > 1 else f"    {states[0]} = x[0]")
+        lines.append(f"        {', '.join(states)}, = x" if len(states) > 1 else f"        {states[0]} = x[0]")
     if inputs:
-        lines.append(f"    {', '.join(inputs)}, = u" if len(inputs) > 1 else f"    {inputs[0]} = u[0]")
-    for name, value in params.items():
-        lines.append(f"    {name} = {float(value)!r}")
+        lines.append(f"        {', '.join(inputs)}, = u" if len(inputs) > 1 else f"        {inputs[0]} = u[0]")
     probe_lines = []
     for a in ordered:
         if a.targets[0].startswith("__pr_"):
-            probe_lines.append(f"        probes[{a.targets[0][5:]}] = {a.expr}  # {a.origin}")
+            probe_lines.append(f"            probes[{a.targets[0][5:]}] = {a.expr}  # {a.origin}")
             continue
         if a.targets[0].startswith("__dx_"):
-            lines.append(f"    dx[{a.targets[0][5:]}] = {a.expr}  # {a.origin}")
+            lines.append(f"        dx[{a.targets[0][5:]}] = {a.expr}  # {a.origin}")
             continue
         if a.call is not None:
-            lines.append(f"    {', '.join(a.targets)} = {a.call[0]}({', '.join(a.call[1])})  # {a.origin}")
+            lines.append(f"        {', '.join(a.targets)} = {a.call[0]}({', '.join(a.call[1])})  # {a.origin}")
         else:
-            lines.append(f"    {a.targets[0]} = {a.expr}  # {a.origin}")
+            lines.append(f"        {a.targets[0]} = {a.expr}  # {a.origin}")
     if n_probes:
-        lines.append("    if probes is not None:")
+        lines.append("        if probes is not None:")
         lines.extend(probe_lines)
+    lines.append("")
+    lines.append("    return rhs")
     return "\n".join(lines) + "\n"

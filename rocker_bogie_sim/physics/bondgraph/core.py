@@ -4,7 +4,7 @@ Elements (``kind``):
 
 * ``Se`` / ``Sf``: effort / flow source; ``law`` is an expression (inputs, signals, numbers).
 * ``I``: inertia. Integral causality: its state is the momentum p, ``f = p / inertia``,
-  ``dp/dt = e``. ``inertia`` is a number.
+  ``dp/dt = e``. ``inertia`` is a number or the name of a model parameter.
 * ``C``: capacitance. Integral causality. Either linear (``compliance`` number: state q,
   ``e = q / compliance``, ``dq/dt = f``), or *geometric*: ``law`` gives the effort from signals
   because its displacement is a known function of the configuration (the exact integral of
@@ -40,8 +40,8 @@ class Element:
     name: str
     kind: str
     law: str = ""  # Se, Sf, geometric C, R: expression
-    inertia: float | None = None  # I
-    compliance: float | None = None  # linear C
+    inertia: float | str | None = None  # I: a number, or a parameter's name (its value comes at run time)
+    compliance: float | str | None = None  # linear C: the same
     modulus: str = ""  # TF, MTF, GY: expression (a number for TF and GY)
     energy: str = ""  # geometric C: stored energy expression (J), for power balance
     doc: str = ""  # what it models, with units; shown in the DOT picture and in the equations
@@ -116,7 +116,7 @@ class BondGraph:
                     raise ValueError(f"element '{e.name}' ({e.kind}) needs one bond in and one out")
             if e.kind in ("0", "1") and n < 2:
                 raise ValueError(f"junction '{e.name}' needs at least two bonds, has {n}")
-            if e.kind == "I" and (e.inertia is None or not e.inertia > 0):
+            if e.kind == "I" and (e.inertia is None or (not isinstance(e.inertia, str) and not e.inertia > 0)):
                 raise ValueError(f"I element '{e.name}' needs inertia > 0")
 
     # ------------------------------------------------------------------ SCAP

@@ -16,9 +16,14 @@ loops), around the generated part (:func:`generated_c`: sizes, ``rbs_rhs``, ``rb
 the model's helpers (the rover's terrain contact, ``physics/terrain_contact.c``).
 :func:`build_native` compiles it with ``CFLAGS`` (``-Wall -Wextra``; the tests add ``-Werror``)
 into :func:`cache_dir` (``$ROCKER_BOGIE_CACHE``, default ``$XDG_CACHE_HOME/rocker_bogie_sim`` or
-``~/.cache/rocker_bogie_sim``) as ``model_<hash>.so``, the hash of the source, the compiler and
-the flags, so each source is compiled once. The cache is bounded (``ROCKER_BOGIE_CACHE_MAX_MB``,
-default 256): a new model evicts the least recently used ones; ``rocker-bogie cache info|clear``.
+``~/.cache/rocker_bogie_sim``), keyed by the source, the compiler (path and version) and the flags.
+The source holds no numeric value of the model: its parameters come at run time as an array ``P``
+(in the order of the model's parameter names; the terrain segments likewise as ``T``), so one
+library serves every parameter value of a model structure and a sweep compiles once
+(:func:`compile_count` counts the compilations of a process). The cache is bounded
+(``ROCKER_BOGIE_CACHE_MAX_MB``, default 256): a new model evicts the least recently used ones;
+``rocker-bogie cache info|clear``. A compiler that fails is reported once per process with its
+messages (a ``RuntimeWarning``) before the equations fall back to Python.
 The generated part of a small graph is held by a golden file (test/physics/golden/,
 regenerated with ``ROCKER_BOGIE_REGEN_GOLDEN=1``).
 """
@@ -70,10 +75,11 @@ def _live(ordered: list[Assign], roots: tuple[str, ...]) -> set[str]:
 
 
 def _c_locals(states: list[str], inputs: list[str], params: dict[str, float], need: set[str]) -> list[str]:
-    """The C locals a generated function opens with: the states from x, inputs from u and parameters it uses."""
+    """The C locals a generated function opens with: the states from x, inputs from u and the parameters it
+    uses from P (in the order of ``params``: their values are not in the source, they come at run time)."""
     return ([f"    const double {s} = x[{i}];" for i, s in enumerate(states) if s in need]
             + [f"    const double {s} = u[{i}];" for i, s in enumerate(inputs) if s in need]
-            + [f"    const double {name} = {float(value)!r};" for name, value in params.items() if name in need])
+            + [f"    const double {name} = P[{i}];" for i, name in enumerate(params) if name in need])
 
 
 def _c_call(a: Assign, indent: str, declare: str, need: set[str], comment: str = "") -> list[str]:
@@ -92,7 +98,7 @@ def generated_c(ordered: list[Assign], states: list[str], inputs: list[str], par
     derivative or probe needs are left out (as are, in ``rbs_rhs_g``, those only probes need)."""
     need = _live(ordered, ("__dx_", "__pr_"))
     lines = ["void rbs_rhs(double t, const double* x, const double* u, double* dx, double* probes, "
-             "const double* T, int nT) {", "    (void)t; (void)T; (void)nT;"]
+             "const double* P, const double* T, int nT) {", "    (void)t; (void)P; (void)T; (void)nT;"]
     lines += _c_locals(states, inputs, params, need)
     probe_lines = []
     for a in ordered:
@@ -114,6 +120,7 @@ def generated_c(ordered: list[Assign], states: list[str], inputs: list[str], par
     n_probes = sum(1 for a in ordered if a.targets[0].startswith("__pr_"))
     geo_lines, n_geo = _geometry_rhs(ordered, states, inputs, params)
     defines = (f"#define RBS_N {len(states)}\n#define RBS_NPR {n_probes}\n#define RBS_NU {len(inputs)}\n"
+               f"#define RBS_NP {max(len(params), 1)}\n"
                f"#define RBS_NG {max(n_geo, 1)}\n" + _reduction_source(ordered, states))
     return defines + "\n".join(lines) + "\n" + "\n".join(geo_lines) + "\n"
 
@@ -187,7 +194,7 @@ def _geometry_rhs(ordered: list[Assign], states: list[str], inputs: list[str],
     geo_ids = {id(a) for a in geo}
     targets = [t for a in geo for t in a.targets if t in need]
     lines = ["void rbs_rhs_g(double t, const double* x, const double* u, double* dx, double* G, int reuse, "
-             "const double* T, int nT) {", "    (void)t; (void)T; (void)nT; (void)G;"]
+             "const double* P, const double* T, int nT) {", "    (void)t; (void)P; (void)T; (void)nT; (void)G;"]
     lines += _c_locals(states, inputs, params, need)
     if targets:
         lines.append(f"    double {', '.join(targets)};")
@@ -305,27 +312,48 @@ def _evict(folder: Path, keep: Path) -> None:
         total -= size
 
 
-class NativeModel:
-    """ctypes wrapper of a compiled model; terrain segments are passed as a flat array."""
+@functools.cache
+def _load(library: str) -> ctypes.CDLL:
+    """The loaded library with its functions' signatures (once per process and library file)."""
+    lib = ctypes.CDLL(library)
+    lib.rbs_rhs.argtypes = [ctypes.c_double, _P, _P, _P, _P, _P, _P, ctypes.c_int]
+    lib.rbs_rhs.restype = None
+    lib.rbs_steps.argtypes = [ctypes.c_int, ctypes.c_double, _P, _P, _P, _P, _P, _P, _P, ctypes.c_int, _P,
+                              ctypes.c_int, _P, _P, _P, ctypes.c_int, _P, ctypes.c_int]
+    lib.rbs_steps.restype = None
+    lib.rbs_ros.argtypes = [ctypes.c_int, _P, _P, ctypes.c_double, _P, _P, ctypes.c_int, _P, ctypes.c_int, _P, _P,
+                            ctypes.c_double, _P, ctypes.c_double, _P, ctypes.c_int, _P, _P, _P,
+                            ctypes.c_int, ctypes.c_double, ctypes.c_long, _P, _P, _P, ctypes.c_int]
+    lib.rbs_ros.restype = ctypes.c_int
+    return lib
 
-    def __init__(self, library: Path, terrain_segments: np.ndarray) -> None:
-        self._lib = ctypes.CDLL(str(library))
+
+class NativeModel:
+    """ctypes wrapper of a compiled model with its data: the numeric parameters (in the order of the
+    model's parameter names) and the terrain segments, both passed to the C code as flat arrays.
+
+    The library holds no values: one compiled library serves every parameter value and terrain of a
+    model structure (:meth:`with_data`)."""
+
+    def __init__(self, library: Path, terrain_segments: np.ndarray, parameters: Sequence[float] = ()) -> None:
+        self.library = Path(library)
+        self._lib = _load(str(library))
         self._rhs = self._lib.rbs_rhs
-        self._rhs.argtypes = [ctypes.c_double, _P, _P, _P, _P, _P, ctypes.c_int]
-        self._rhs.restype = None
         self._steps = self._lib.rbs_steps
-        self._steps.argtypes = [ctypes.c_int, ctypes.c_double, _P, _P, _P, _P, _P, _P, ctypes.c_int, _P,
-                                ctypes.c_int, _P, _P, _P, ctypes.c_int, _P, ctypes.c_int]
-        self._steps.restype = None
         self._ros = self._lib.rbs_ros
-        self._ros.argtypes = [ctypes.c_int, _P, _P, ctypes.c_double, _P, _P, ctypes.c_int, _P, ctypes.c_int, _P, _P,
-                              ctypes.c_double, _P, ctypes.c_double, _P, ctypes.c_int, _P, _P, _P,
-                              ctypes.c_int, ctypes.c_double, ctypes.c_long, _P, _P, ctypes.c_int]
-        self._ros.restype = ctypes.c_int
         self.terrain = np.ascontiguousarray(terrain_segments, dtype=float)
         self._t_ptr = self.terrain.ctypes.data
         self._n_seg = len(self.terrain) // 7
+        values = np.array(list(parameters), dtype=float)
+        self.parameters = np.ascontiguousarray(values if len(values) else np.zeros(1))
+        self._p_ptr = self.parameters.ctypes.data
         self.rbs_indices: tuple[np.ndarray, ...] | None = None  # cached by the offline runner
+
+    def with_data(self, terrain_segments: np.ndarray, parameters: Sequence[float]) -> NativeModel:
+        """The same compiled model with other parameter values and another terrain (no compiling)."""
+        other = NativeModel(self.library, terrain_segments, parameters)
+        other.rbs_indices = self.rbs_indices
+        return other
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, dx: np.ndarray, probes: np.ndarray | None) -> None:
         """f(t, x, u) into dx (and the probes). The C code reads and writes packed float64 arrays: a
@@ -339,7 +367,7 @@ class NativeModel:
         if probes is not None and not (probes.flags.c_contiguous and probes.dtype == np.float64):
             pr = np.empty(len(probes))
         self._rhs(t, x.ctypes.data, u.ctypes.data, out.ctypes.data, None if pr is None else pr.ctypes.data,
-                  self._t_ptr, self._n_seg)
+                  self._p_ptr, self._t_ptr, self._n_seg)
         if out is not dx:
             dx[:] = out
         if pr is not probes and probes is not None:
@@ -349,7 +377,7 @@ class NativeModel:
               probes: np.ndarray, lam: np.ndarray, n_p: int, dk: np.ndarray, dp: np.ndarray, dm: np.ndarray,
               rk: np.ndarray) -> None:
         self._steps(n, dt, t.ctypes.data, x.ctypes.data, u.ctypes.data, dx.ctypes.data, probes.ctypes.data,
-                    self._t_ptr, self._n_seg, lam.ctypes.data, n_p, dk.ctypes.data, dp.ctypes.data,
+                    self._p_ptr, self._t_ptr, self._n_seg, lam.ctypes.data, n_p, dk.ctypes.data, dp.ctypes.data,
                     dm.ctypes.data, len(dk), rk.ctypes.data, len(rk))
 
 
@@ -372,7 +400,7 @@ class NativeModel:
         return self._ros(method, io.ctypes.data, x.ctypes.data, t_end, u_tab.ctypes.data, u_t.ctypes.data, len(u_t),
                          ts.ctypes.data, len(ts), xs.ctypes.data, pr.ctypes.data, rtol, atol.ctypes.data, h_max,
                          cols.ctypes.data, len(cols), pat.ctypes.data, geo_dep.ctypes.data, pen.ctypes.data, len(pen),
-                         max_pen, budget, stats.ctypes.data, self._t_ptr, self._n_seg)
+                         max_pen, budget, stats.ctypes.data, self._p_ptr, self._t_ptr, self._n_seg)
 
 
 def jacobian_structure(ordered: list[Assign], states: list[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -434,13 +462,35 @@ def _warn_once(message: str) -> None:
         warnings.warn(message, RuntimeWarning, stacklevel=3)
 
 
-def build_native(source: str, terrain_segments: np.ndarray) -> NativeModel | None:
-    """Compile (once per source, compiler and flags: cached) and load; None when no C compiler
-    works. A compiler that fails is reported once per process, with its messages."""
+@functools.cache
+def compiler_version(cc: str) -> str:
+    """The first line of ``cc --version`` (part of the cache key: a new compiler compiles anew)."""
+    try:
+        proc = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired):
+        return ""
+    return (proc.stdout.splitlines() or [""])[0]
+
+
+_compiles = 0
+"""Compilations this process ran (:func:`compile_count`)."""
+
+
+def compile_count() -> int:
+    """How many times this process ran the C compiler on a model (a cached library is no compilation):
+    with the parameters passed at run time, a sweep over parameter values compiles at most once."""
+    return _compiles
+
+
+def build_native(source: str, terrain_segments: np.ndarray, parameters: Sequence[float] = ()) -> NativeModel | None:
+    """Compile (once per source, compiler and flags: cached) and load with the parameter values and
+    terrain; None when no C compiler works. A compiler that fails is reported once per process,
+    with its messages."""
+    global _compiles
     cc = compiler()
     if cc is None:
         return None
-    digest = hashlib.sha256("\0".join((source, cc, *CFLAGS)).encode()).hexdigest()[:20]
+    digest = hashlib.sha256("\0".join((source, cc, compiler_version(cc), *CFLAGS)).encode()).hexdigest()[:20]
     folder = cache_dir()
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -453,6 +503,7 @@ def build_native(source: str, terrain_segments: np.ndarray) -> NativeModel | Non
         src.write_text(source)
         tmp = folder / f"model_{digest}.{os.getpid()}.so"
         fallback = "the equations run in Python (slower)"
+        _compiles += 1
         try:
             proc = compile_c(cc, src, tmp)
         except (OSError, subprocess.TimeoutExpired) as exc:
@@ -470,4 +521,4 @@ def build_native(source: str, terrain_segments: np.ndarray) -> NativeModel | Non
             os.utime(lib)  # last use, for the eviction
         except OSError:
             pass
-    return NativeModel(lib, terrain_segments)
+    return NativeModel(lib, terrain_segments, parameters)

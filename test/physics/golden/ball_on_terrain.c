@@ -1,6 +1,7 @@
 #define RBS_N 2
 #define RBS_NPR 5
 #define RBS_NU 1
+#define RBS_NP 1
 #define RBS_NG 4
 #define RBS_NK 1
 #define RBS_NE 1
@@ -8,12 +9,12 @@ static const int RBS_KP[] = {0};
 static const int RBS_ED[] = {1};
 static const int RBS_EJ[] = {0};
 static const int RBS_POS[] = {0, -1};
-void rbs_rhs(double t, const double* x, const double* u, double* dx, double* probes, const double* T, int nT) {
-    (void)t; (void)T; (void)nT;
+void rbs_rhs(double t, const double* x, const double* u, double* dx, double* probes, const double* P, const double* T, int nT) {
+    (void)t; (void)P; (void)T; (void)nT;
     const double p_m = x[0];
     const double y = x[1];
     const double F = u[0];
-    const double x_ball = 0.5;
+    const double x_ball = P[0];
     double _o_dist1[6];  /* terrain contact */
     terrain_contact(T, nT, x_ball, y, _o_dist1);
     const double dist1 = _o_dist1[0];
@@ -38,12 +39,12 @@ void rbs_rhs(double t, const double* x, const double* u, double* dx, double* pro
         probes[4] = 0.5 * p_m * p_m / 2.0 + (0.5 * 10000.0 * pen * pen);  /* probe E_stored */
     }
 }
-void rbs_rhs_g(double t, const double* x, const double* u, double* dx, double* G, int reuse, const double* T, int nT) {
-    (void)t; (void)T; (void)nT; (void)G;
+void rbs_rhs_g(double t, const double* x, const double* u, double* dx, double* G, int reuse, const double* P, const double* T, int nT) {
+    (void)t; (void)P; (void)T; (void)nT; (void)G;
     const double p_m = x[0];
     const double y = x[1];
     const double F = u[0];
-    const double x_ball = 0.5;
+    const double x_ball = P[0];
     double dist1, pen, e_b1, e_b4;
     if (!reuse) {
         double _o_dist1[6];  /* terrain contact */

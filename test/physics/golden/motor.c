@@ -1,6 +1,7 @@
 #define RBS_N 3
 #define RBS_NPR 3
 #define RBS_NU 1
+#define RBS_NP 1
 #define RBS_NG 1
 #define RBS_NK 2
 #define RBS_NE 1
@@ -8,8 +9,8 @@ static const int RBS_KP[] = {0, 1};
 static const int RBS_ED[] = {2};
 static const int RBS_EJ[] = {1};
 static const int RBS_POS[] = {0, 1, -1};
-void rbs_rhs(double t, const double* x, const double* u, double* dx, double* probes, const double* T, int nT) {
-    (void)t; (void)T; (void)nT;
+void rbs_rhs(double t, const double* x, const double* u, double* dx, double* probes, const double* P, const double* T, int nT) {
+    (void)t; (void)P; (void)T; (void)nT;
     const double p_L = x[0];
     const double p_J = x[1];
     const double V = u[0];
@@ -38,8 +39,8 @@ void rbs_rhs(double t, const double* x, const double* u, double* dx, double* pro
         probes[2] = 0.5 * p_L * p_L / 0.001 + 0.5 * p_J * p_J / 0.0001;  /* probe E_stored */
     }
 }
-void rbs_rhs_g(double t, const double* x, const double* u, double* dx, double* G, int reuse, const double* T, int nT) {
-    (void)t; (void)T; (void)nT; (void)G;
+void rbs_rhs_g(double t, const double* x, const double* u, double* dx, double* G, int reuse, const double* P, const double* T, int nT) {
+    (void)t; (void)P; (void)T; (void)nT; (void)G;
     const double p_L = x[0];
     const double p_J = x[1];
     const double V = u[0];

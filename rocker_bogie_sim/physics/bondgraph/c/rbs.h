@@ -9,9 +9,12 @@
  * The generated part defines:
  *   RBS_N    number of states                 RBS_NPR  number of probes
  *   RBS_NU   number of inputs                 RBS_NG   geometry values kept by rbs_rhs_g (>= 1)
+ *   RBS_NP   number of parameters (>= 1)
  *   RBS_NK   rows kept in the stage system    RBS_NE   integrator rows eliminated from it
  *   RBS_KP[RBS_NK]  the kept rows             RBS_POS[RBS_N]  position of a kept row (-1: none)
  *   RBS_ED[RBS_NE], RBS_EJ[RBS_NE]  each eliminated row d and its single column j(d)
+ * The model's numeric parameters are passed as P (RBS_NP doubles, in the order of the model's
+ * parameter names), so one compiled library serves every parameter value of a model structure.
  * Terrain segments are passed as T (nT rows of 7 doubles: ax, ay, dx, dy, 1/len^2, n_x, n_y).
  */
 #ifndef RBS_H
@@ -20,18 +23,19 @@
 #include <string.h>
 
 /* f(t, x, u) into dx, and the probes when probes is not NULL. */
-void rbs_rhs(double t, const double* x, const double* u, double* dx, double* probes, const double* T, int nT);
+void rbs_rhs(double t, const double* x, const double* u, double* dx, double* probes, const double* P,
+             const double* T, int nT);
 /* dx only; the geometry (what depends on no momentum, input or time) is computed and stored in G
  * (reuse 0), or read from G (reuse 1: x differs from the point G was computed at only in momenta). */
-void rbs_rhs_g(double t, const double* x, const double* u, double* dx, double* G, int reuse, const double* T,
-               int nT);
+void rbs_rhs_g(double t, const double* x, const double* u, double* dx, double* G, int reuse, const double* P,
+               const double* T, int nT);
 /* n semi-implicit fixed steps of dt (rbs_steps.c). */
 void rbs_steps(int n, double dt, double* t, double* x, const double* u, double* dx, double* pr,
-               const double* T, int nT, const int* lam, int n_p, const int* dk, const int* dp,
+               const double* P, const double* T, int nT, const int* lam, int n_p, const int* dk, const int* dp,
                const double* dm, int n_d, const int* rk, int n_r);
 /* The adaptive Rosenbrock integrator (rbs_ros.c). */
 int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab, const double* u_t, int n_ut,
             const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,
             const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
-            long budget, long* stats, const double* Tseg, int nT);
+            long budget, long* stats, const double* P, const double* Tseg, int nT);
 #endif

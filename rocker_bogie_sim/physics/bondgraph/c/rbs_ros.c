@@ -48,7 +48,7 @@ static int rbs_tableau(int method, rbs_tab* T) {
 }
 
 typedef struct {
-    const double* T; int nT;
+    const double* P; const double* T; int nT;
     const double* u_tab; const double* u_t; int n_ut;  /* input samples (piecewise linear); n_ut == 1: constant */
     int k_u;                                           /* cursor into u_t */
     double u[RBS_NU];
@@ -69,13 +69,13 @@ static void rbs_input(rbs_ctx* c, double t) {
 }
 static void rbs_f(rbs_ctx* c, double t, const double* x, double* dx) {
     rbs_input(c, t);
-    rbs_rhs(t, x, c->u, dx, 0, c->T, c->nT);
+    rbs_rhs(t, x, c->u, dx, 0, c->P, c->T, c->nT);
     c->calls++;
 }
 /* f with the geometry stored in G (reuse 0), or taken from G (reuse 1: x differs only in momenta). */
 static void rbs_fg(rbs_ctx* c, double t, const double* x, double* dx, double* G, int reuse) {
     rbs_input(c, t);
-    rbs_rhs_g(t, x, c->u, dx, G, reuse, c->T, c->nT);
+    rbs_rhs_g(t, x, c->u, dx, G, reuse, c->P, c->T, c->nT);
     c->calls++;
 }
 static int rbs_lu(double* a, int n, int* piv) {  /* in place, partial pivoting, row-major n x n */
@@ -187,10 +187,10 @@ static void rbs_hermite(double t0, double h, const double* y0, const double* f0,
 int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab, const double* u_t, int n_ut,
             const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,
             const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
-            long budget, long* stats, const double* Tseg, int nT) {
+            long budget, long* stats, const double* P, const double* Tseg, int nT) {
     rbs_tab tab;
     if (rbs_tableau(method, &tab) != 0) return -1;
-    rbs_ctx c = {Tseg, nT, u_tab, u_t, n_ut, 0, {0}, 0};
+    rbs_ctx c = {P, Tseg, nT, u_tab, u_t, n_ut, 0, {0}, 0};
     for (int i = 0; i < RBS_NU; ++i) c.u[i] = u_tab[i];
     const int s = tab.s;
     double t = io[0], h = io[1];
@@ -295,7 +295,7 @@ int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab
         for (int i = 0; i < RBS_N; ++i) if (!isfinite(xo[i])) bad = 1;
         if (bad) { status = 1; io[2] = ts[k]; break; }
         rbs_input(&c, ts[k]);
-        rbs_rhs(ts[k], xo, c.u, dxs, pr ? pr + (long)k * RBS_NPR : prb, Tseg, nT);
+        rbs_rhs(ts[k], xo, c.u, dxs, pr ? pr + (long)k * RBS_NPR : prb, P, Tseg, nT);
         const double* p = pr ? pr + (long)k * RBS_NPR : prb;
         for (int q = 0; q < n_pen; ++q) if (p[pen[q]] > max_pen) bad = 1;
         if (bad) { status = 2; io[2] = ts[k]; break; }

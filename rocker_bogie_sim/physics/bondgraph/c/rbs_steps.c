@@ -5,10 +5,10 @@
 #include "rbs.h"
 
 void rbs_steps(int n, double dt, double* t, double* x, const double* u, double* dx, double* pr,
-               const double* T, int nT, const int* lam, int n_p, const int* dk, const int* dp,
+               const double* P, const double* T, int nT, const int* lam, int n_p, const int* dk, const int* dp,
                const double* dm, int n_d, const int* rk, int n_r) {
     for (int s = 0; s < n; ++s) {
-        rbs_rhs(*t, x, u, dx, pr, T, nT);
+        rbs_rhs(*t, x, u, dx, pr, P, T, nT);
         for (int i = 0; i < n_p; ++i) {
             double l = lam[i] >= 0 ? pr[lam[i]] : 0.0;
             x[i] += dt * dx[i] / (1.0 + dt * l);
