@@ -86,9 +86,12 @@ class _Rover:
         self.v = {k: g.vec(*k.split("-")) for k in ("C-K", "K-A", "K-B", "A-B", "A-K", "B-A", "B-K", "K-C")}
         self.rho_lim = params.limits.rocker_rad
         self.beta_lim = params.limits.bogie_rad
+        self._gap = terrain.gap_function(self.r)
+        self._ka = tuple(float(c) for c in self.v["K-A"])
+        self._kb = tuple(float(c) for c in self.v["K-B"])
 
     def gap(self, p: np.ndarray) -> float:
-        return self.t.gap(p, self.r)
+        return self._gap(float(p[0]), float(p[1]))
 
     def bogie_on_pivot(self, K: np.ndarray, rho: float) -> tuple[float, float]:
         """Bogie angle psi about a fixed pivot K that maximises the smaller rim clearance of A and B.
@@ -98,9 +101,13 @@ class _Rover:
         """
         lo, hi = rho + self.beta_lim[0], rho + self.beta_lim[1]
 
+        kx, ky = float(K[0]), float(K[1])
+        (ax, ay), (bx, by), gap = self._ka, self._kb, self._gap
+
         def gaps(psi: float) -> tuple[float, float]:
-            R = rot(psi)
-            return self.gap(K + R @ self.v["K-A"]), self.gap(K + R @ self.v["K-B"])
+            c, s = float(np.cos(psi)), float(np.sin(psi))  # numpy's, as rot (libm's can differ in the last bit)
+            return (gap(kx + (c * ax - s * ay), ky + (s * ax + c * ay)),
+                    gap(kx + (c * bx - s * by), ky + (s * bx + c * by)))
 
         def clearance(psi: float) -> float:
             return min(gaps(psi))
@@ -110,7 +117,12 @@ class _Rover:
             return ga - gb
 
         grid = np.linspace(lo, hi, _BOGIE_GRID)
-        g = np.array([gaps(float(x)) for x in grid])
+        # cos and sin one by one: numpy's array loops can differ from its scalar ones in the last bit
+        c = np.array([np.cos(float(x)) for x in grid])
+        s = np.array([np.sin(float(x)) for x in grid])
+        ga = self.t.gaps(np.concatenate([kx + (c * ax - s * ay), kx + (c * bx - s * by)]),
+                         np.concatenate([ky + (s * ax + c * ay), ky + (s * bx + c * by)]), self.r)
+        g = ga.reshape(2, -1).T
         fs = g[:, 0] - g[:, 1]
         cs = g.min(axis=1)
         i = int(np.argmax(cs))

@@ -18,7 +18,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..errors import RockerBogieError
 from .bondgraph.native import METHODS as NATIVE_METHODS
@@ -361,6 +360,8 @@ def _run_lsoda(model: RoverModel, volts: Callable[[float], np.ndarray], x0: np.n
                sample_hz: float, rtol: float, progress: Callable[[float], None] | None,
                max_step_s: float) -> RunResult:
     """The run with solve_ivp (LSODA) in chunks, the reference (and the path without a C compiler)."""
+    from scipy.integrate import solve_ivp  # imported here: the C runs do not pay for scipy.integrate
+
     u = np.zeros(len(model.compiled.inputs))
     dx = np.empty(len(model.states))
     n_pr = len(model.compiled.probes)

@@ -20,6 +20,7 @@ Extent: every vertex lies within |x|, |y| <= ``EXTENT_M`` (10 km), and the end r
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -176,6 +177,56 @@ class Terrain:
     def gap(self, center: np.ndarray, radius_m: float) -> float:
         """Signed rim clearance (m): distance from centre to ground minus r; < 0 penetrates."""
         return self.signed_distance(center) - radius_m
+
+    def gaps(self, px: np.ndarray, py: np.ndarray, radius_m: float) -> np.ndarray:
+        """:meth:`gap` of many centres at once (arrays of x and y, m), vectorised over the segments
+        with the same arithmetic as :meth:`gap`."""
+        p0, p1 = self._p0, self._p1
+        d = p1 - p0
+        dd = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
+        x, y = px[:, None], py[:, None]
+        t = np.clip(((x - p0[None, :, 0]) * d[None, :, 0] + (y - p0[None, :, 1]) * d[None, :, 1]) / dd[None, :],
+                    0.0, 1.0)
+        dist = np.hypot(x - (p0[None, :, 0] + t * d[None, :, 0]), y - (p0[None, :, 1] + t * d[None, :, 1])).min(axis=1)
+        inside = (p0[None, :, 0] <= x) & (x < p1[None, :, 0])
+        if not np.all(inside.any(axis=1)):
+            bad = float(px[~inside.any(axis=1)][0])
+            self._segment_at(bad)  # raises the TerrainError naming x
+        seg = inside.shape[1] - 1 - np.argmax(inside[:, ::-1], axis=1)  # the last segment holding x
+        s = (px - p0[seg, 0]) / (p1[seg, 0] - p0[seg, 0])
+        height = p0[seg, 1] + s * (p1[seg, 1] - p0[seg, 1])
+        return np.where(py < height, -dist, dist) - radius_m
+
+    def gap_function(self, radius_m: float) -> Callable[[float, float], float]:
+        """:meth:`gap` of a centre (x, y) as a plain-float function (no arrays): the same closest point
+        and inside test, for the searches that call it thousands of times (settling)."""
+        raw = [(float(a[0]), float(a[1]), float(b[0] - a[0]), float(b[1] - a[1]))
+               for a, b in zip(self._p0, self._p1, strict=True)]
+        segs = [(ax, ay, dx, dy, dx * dx + dy * dy) for ax, ay, dx, dy in raw]
+        spans = [(float(a[0]), float(b[0]), float(a[1]), float(b[1])) for a, b in zip(self._p0, self._p1, strict=True)]
+        first, last = spans[0][0], spans[-1][1]
+        hypot, np_hypot, r = math.hypot, np.hypot, float(radius_m)
+
+        def gap(px: float, py: float) -> float:
+            best, bx, by = math.inf, 0.0, 0.0
+            for ax, ay, dx, dy, dd in segs:
+                t = ((px - ax) * dx + (py - ay) * dy) / dd
+                t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+                ex, ey = px - (ax + t * dx), py - (ay + t * dy)
+                d = hypot(ex, ey)
+                if d < best:
+                    best, bx, by = d, ex, ey
+            best = float(np_hypot(bx, by))  # numpy's hypot, as gap (math.hypot can differ in the last bit)
+            if not first <= px < last:
+                raise TerrainError(f"x = {px} m is outside the terrain, which ends {_RAY_M:g} m beyond its first "
+                                   f"and last vertex: [{first:g}, {last:g}] m")
+            height = 0.0
+            for x0, x1, y0, y1 in spans:
+                if x0 <= px < x1:
+                    height = y0 + (px - x0) / (x1 - x0) * (y1 - y0)
+            return (-best if py < height else best) - r
+
+        return gap
 
     def center_height(self, x: float, radius_m: float) -> float:
         """Lowest centre height (m) of a wheel at x that does not penetrate the ground.
