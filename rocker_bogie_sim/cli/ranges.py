@@ -64,6 +64,10 @@ RANGES: dict[str, dict[str, Range]] = {
         "--width": Range(0.0, 20.0, lo_open=True, unit="m", symbol="M"),  # the ditch's range (terrain.py)
         "--workers": Range(1, 256, integer=True, symbol="N"),
     },
+    "sweep": {
+        "--workers": Range(1, 256, integer=True, symbol="N"),
+        "--limit": Range(1, 1_000_000, integer=True, symbol="N"),
+    },
     "bench": {
         "--stepper-seconds": Range(0.01, 600.0, unit="s", symbol="S"),  # ten 1 ms steps at least
         "--max-step": Range(0.0, 1.0, lo_open=True, unit="s", symbol="S"),

@@ -1,0 +1,85 @@
+"""``rocker-bogie sweep``: thousands of offline runs over a design, on local processes or a Dask cluster."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..errors import RockerBogieError
+from ..paths import check_input, check_output_dir
+
+
+def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None:
+    sw = sub.add_parser("sweep", help="many offline runs over a design of parameters (local pool or Dask)",
+                        description="Run every point of the SPEC's design (grid, random, lhs or sobol over its "
+                                    "axes) and write DIR/results.parquet (one row per run), DIR/summary.json and "
+                                    "figures. Rerunning with the same SPEC and --out resumes: finished runs are "
+                                    "skipped. See docs/sweep.md.")
+    sw.add_argument("spec", metavar="SPEC", help="the sweep's YAML file")
+    where = sw.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="local processes (default: the number of cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="a Dask distributed scheduler, tcp://HOST:PORT, instead of local processes")
+    sw.add_argument("--out", metavar="DIR", default="out/sweep", help="output folder (default: out/sweep)")
+    sw.add_argument("--limit", type=int, default=None, metavar="N",
+                    help="run only the first N points of the design (the same rows as the full sweep's first N)")
+    sw.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from ..sweep.engine import check_scheduler, run_sweep, summary
+    from ..sweep.figures import save_figures
+    from ..sweep.spec import load_spec
+
+    check_input(args.spec, "SPEC", (".yaml", ".yml"))
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
+    out = Path(args.out)
+    check_output_dir(out, "--out")
+    spec = load_spec(args.spec)
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    total = len(spec.points()) if args.limit is None else min(args.limit, len(spec.points()))
+    bar = tqdm(total=total, desc="sweep", unit="run", file=sys.stderr, disable=None, smoothing=0.1)
+
+    def progress(done: int, failed: int, skipped: int, n: int) -> None:
+        bar.n = done + skipped
+        bar.set_postfix_str(f"done {done + skipped}/{n}, failed {failed}", refresh=False)
+        bar.refresh()
+
+    try:
+        outcome = run_sweep(spec, out, workers=workers, scheduler=args.scheduler, limit=args.limit,
+                            progress=progress)
+    except KeyboardInterrupt:
+        bar.close()
+        print("sweep interrupted: the finished runs are kept in "
+              f"{out}/parts; rerun the same command to resume", file=sys.stderr)
+        return 130
+    finally:
+        bar.close()
+    from ..sweep.engine import Store
+
+    store = Store(out, spec)
+    table = store.merged()
+    import pyarrow.parquet as pq
+
+    pq.write_table(table, out / "results.parquet")
+    info = summary(spec, table, outcome, total)
+    (out / "summary.json").write_text(json.dumps(info, indent=2) + "\n")
+    figures = save_figures(spec, table, out)
+    rate = info["this_call"]["runs_per_s"]
+    print(f"sweep: {info['runs']} of {total} runs in {out}/results.parquet ({outcome.done} now"
+          + (f", {rate:.1f} runs/s on {outcome.workers} {outcome.engine} workers" if rate else "")
+          + f", {outcome.skipped} done before), {info['failed']} failed, "
+          f"{info['compilations']} compilations")
+    print(f"wrote {out}/summary.json and {len(figures)} figures")
+    return 0
+
+
+__all__ = ["RockerBogieError", "add_commands"]
