@@ -172,7 +172,7 @@ def connect(address: str, timeout_s: float = 10.0) -> Any:
     from distributed import Client
 
     try:
-        return Client(address, timeout=f"{timeout_s}s", set_as_default=False)
+        return Client(address, timeout=f"{timeout_s}s")
     except (OSError, TimeoutError) as exc:
         raise SweepError(f"--scheduler {address}: no Dask scheduler answers there ({type(exc).__name__})") from None
 

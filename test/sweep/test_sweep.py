@@ -1,0 +1,250 @@
+"""rocker-bogie sweep: the SPEC's checks, the designs, the rows (bit for bit the same on every
+engine, --limit, resumed after SIGINT), and a real Dask cluster on 127.0.0.1 that loses a worker."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from rocker_bogie_sim.cli import main
+from rocker_bogie_sim.sweep.engine import run_sweep
+from rocker_bogie_sim.sweep.run import run_batch
+from rocker_bogie_sim.sweep.spec import METRICS, load_spec
+
+from ..conftest import REPO, VENV
+
+STEP_SPEC = """
+terrain: {kind: step, height_m: 0.08, start_m: 0.9}
+duration_s: DURATION
+sample_hz: 20
+axes:
+  friction: {range: [0.4, 0.9], count: NF}
+  voltage_v: {values: [8.0, 9.0, 10.0, 11.0]}
+design: {kind: grid}
+"""
+KEYS = ["index", "friction", "voltage_v", *[m for m in METRICS]]
+
+
+def write_spec(folder: Path, text: str, name: str = "spec.yaml") -> Path:
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+def step_spec(folder: Path, duration_s: float, n_friction: int) -> Path:
+    return write_spec(folder, STEP_SPEC.replace("DURATION", repr(duration_s)).replace("NF", str(n_friction)))
+
+
+def rows(path: Path) -> list[dict]:
+    table = pq.read_table(path)
+    return [{k: r[k] for k in KEYS} for r in table.to_pylist()]
+
+
+def same(a: list[dict], b: list[dict]) -> bool:
+    """Row for row, bit for bit (NaN equals NaN)."""
+    if len(a) != len(b):
+        return False
+    for ra, rb in zip(a, b, strict=True):
+        for k in KEYS:
+            x, y = ra[k], rb[k]
+            if isinstance(x, float) and isinstance(y, float):
+                if not (np.float64(x).tobytes() == np.float64(y).tobytes()):
+                    return False
+            elif x != y:
+                return False
+    return True
+
+
+@pytest.mark.parametrize(("text", "named"), [
+    ("terrain: {kind: step}\nduration_s: 1\naxes: {friction: {values: [0.5]}}\nspeed: 3\n", "unknown field 'speed'"),
+    ("terrain: {kind: step}\nduration_s: 1\naxes: {friction: {range: [0.8, 0.3], count: 3}}\n",
+     "axis 'friction': empty range"),
+    ("terrain: {kind: step}\nduration_s: 1\naxes: {friction: {values: []}}\n", "axis 'friction': empty range"),
+    ("terrain: {kind: step}\nduration_s: 1\naxes: {wheel_count: {values: [4]}}\n", "unknown axis 'wheel_count'"),
+    ("terrain: {kind: step}\nduration_s: 1\naxes: {'geometry.pivot_K[0]': {values: [0.5, 0.7]}}\n",
+     "design point 1 (geometry.pivot_K[0] = 0.7): geometry does not close: pivot_K"),
+    ("terrain: {kind: flat}\nduration_s: 1\naxes: {step_height_m: {values: [0.1]}}\n",
+     "axis 'step_height_m' needs terrain kind step"),
+    ("terrain: {kind: step}\nduration_s: 1\ndesign: {kind: lhs}\naxes: {friction: {range: [0.3, 0.5]}}\n",
+     "design lhs needs n"),
+])
+def test_a_bad_spec_is_one_line_naming_it_and_exit_2_before_any_run(tmp_path, capsys, text, named):
+    spec = write_spec(tmp_path, text)
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--workers", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert named in err and len(err.splitlines()) == 1, err
+    assert not (out / "parts").exists()
+
+
+@pytest.mark.parametrize("address", ["127.0.0.1:8786", "tcp://127.0.0.1", "tcp://127.0.0.1:99999", "http://h:1"])
+def test_a_bad_scheduler_address_is_refused_before_any_run(tmp_path, capsys, address):
+    spec = step_spec(tmp_path, 1.0, 2)
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--scheduler", address]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--scheduler" in err and "tcp://HOST:PORT" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_designs_are_seeded_within_their_bounds_and_the_grid_in_order(tmp_path):
+    for kind in ("random", "lhs", "sobol"):
+        text = (f"terrain: {{kind: step}}\nduration_s: 1\ndesign: {{kind: {kind}, n: 16, seed: 3}}\naxes:\n"
+                "  friction: {range: [0.3, 0.9]}\n  step_height_m: {values: [0.05, 0.1]}\n")
+        a = load_spec(write_spec(tmp_path, text)).points()
+        b = load_spec(write_spec(tmp_path, text, "again.yaml")).points()
+        assert a == b and len(a) == 16
+        mu = np.array([p["friction"] for p in a])
+        assert np.all((mu >= 0.3) & (mu <= 0.9)) and {p["step_height_m"] for p in a} == {0.05, 0.1}
+        if kind == "lhs":  # one point in each of the 16 strata
+            assert sorted(np.floor((mu - 0.3) / 0.6 * 16).astype(int).tolist()) == list(range(16))
+    grid = load_spec(step_spec(tmp_path, 1.0, 2)).points()
+    assert [(p["friction"], p["voltage_v"]) for p in grid[:5]] == [
+        (0.4, 8.0), (0.4, 9.0), (0.4, 10.0), (0.4, 11.0), (0.9, 8.0)]
+
+
+def test_a_run_is_a_pure_function_and_a_failing_one_is_recorded(tmp_path):
+    spec = load_spec(step_spec(tmp_path, 1.0, 2))
+    p = spec.points()[0]
+    a, b = run_batch(spec.base, [(0, p)]), run_batch(spec.base, [(0, p)])
+    assert {k: a[0][k] for k in KEYS} == {k: b[0][k] for k in KEYS}
+    assert a[0]["error"] == "" and a[0]["compiles"] == 0
+    # In 1 s the rover has not reached the step, 15 cm ahead: at 8 V it drives about at its flat-ground speed.
+    from rocker_bogie_sim.physics.motor import wheel_speed_closed_form
+    from rocker_bogie_sim.physics.params import load_params
+
+    params = load_params()
+    load = params.ground.rolling_resistance * params.wheel_radius_m * params.weight_n / 3.0
+    v_flat = params.wheel_radius_m * wheel_speed_closed_form(params, 8.0, load)
+    assert p["voltage_v"] == 8.0 and 0.5 * v_flat < a[0]["mean_speed_m_s"] < v_flat and not a[0]["crossed"]
+    # Duration auto at 0 V: no flat-ground speed to size the run by; the error is the row's, no exception.
+    bad = run_batch(dataclasses.replace(spec.base, duration_s=None), [(0, {**p, "voltage_v": 0.0})])
+    assert "does not drive the rover" in bad[0]["error"] and np.isnan(bad[0]["distance_m"])
+
+
+def test_limit_gives_the_full_sweeps_first_rows_and_resumes_to_it(tmp_path):
+    spec = load_spec(step_spec(tmp_path, 1.0, 2))
+    first = tmp_path / "first"
+    run_sweep(spec, first, workers=1, limit=3)
+    assert len(spec.points()) == 8
+    full = tmp_path / "full"
+    run_sweep(spec, full, workers=1)
+    out = run_sweep(spec, first, workers=1)  # the same folder: resumes
+    assert out.skipped == 3 and out.done == 5
+    from rocker_bogie_sim.sweep.engine import Store
+
+    a = [{k: r[k] for k in KEYS} for r in Store(first, spec).merged().to_pylist()]
+    b = [{k: r[k] for k in KEYS} for r in Store(full, spec).merged().to_pylist()]
+    assert same(a, b)
+
+
+def test_a_climb_map_sweep_draws_the_quasi_static_limits(tmp_path):
+    text = ("terrain: {kind: step}\nduration_s: 1\nsample_hz: 20\naxes:\n  friction: {values: [0.5, 0.9]}\n"
+            "  step_height_m: {values: [0.1]}\n")
+    out = tmp_path / "out"
+    assert main(["sweep", str(write_spec(tmp_path, text)), "--out", str(out), "--workers", "1"]) == 0
+    names = sorted(p.name for p in out.glob("*.png"))
+    assert names == ["climbmap.png", "heatmap_friction__step_height_m.png", "main_effects.png"]
+    import json
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runs"] == 2 and summary["failed"] == 0
+    assert pq.read_table(out / "results.parquet").num_rows == 2
+
+
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "rocker_bogie_sim.cli", *args]
+
+
+ENV = {**os.environ, "PYTHONPATH": str(REPO)}
+
+
+def test_sigint_then_rerun_gives_the_uninterrupted_table(tmp_path):
+    spec = step_spec(tmp_path, 3.0, 5)  # 20 runs
+    ref = tmp_path / "ref"
+    assert main(["sweep", str(spec), "--out", str(ref), "--workers", "1"]) == 0  # uninterrupted, in this process
+    out = tmp_path / "out"
+    proc = subprocess.Popen(_cli("sweep", str(spec), "--out", str(out), "--workers", "2"), env=ENV, cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list((out / "parts").glob("part-*.parquet")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "rerun the same command to resume" in err
+    kept = sum(pq.read_table(p).num_rows for p in (out / "parts").glob("part-*.parquet"))
+    assert 0 < kept < 20
+    p = subprocess.run(_cli("sweep", str(spec), "--out", str(out), "--workers", "2"), env=ENV, cwd=REPO,
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert f"{20 - kept} now" in p.stdout and f"{kept} done before" in p.stdout
+    # No run twice: the parts hold each index once.
+    written = sum(pq.read_table(q).num_rows for q in (out / "parts").glob("part-*.parquet"))
+    assert written == 20
+    assert same(rows(out / "results.parquet"), rows(ref / "results.parquet"))
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+DASK = VENV / "bin" / "dask"
+
+
+@pytest.mark.skipif(not DASK.exists(), reason="run `make setup` first")
+def test_a_dask_cluster_gives_the_local_rows_bit_for_bit_and_survives_a_lost_worker(tmp_path):
+    spec = step_spec(tmp_path, 3.0, 10)  # 40 runs
+    local = tmp_path / "local"
+    p = subprocess.run(_cli("sweep", str(spec), "--out", str(local), "--workers", "2"), env=ENV, cwd=REPO,
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                              env=ENV, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)]
+    try:
+        for _ in range(2):
+            procs.append(subprocess.Popen([str(DASK), "worker", address, "--nthreads", "1", "--no-dashboard"],
+                                          env=ENV, cwd=tmp_path, stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL, start_new_session=True))
+        from distributed import Client
+
+        with Client(address, timeout="60s") as client:
+            client.wait_for_workers(2, timeout=120)
+        out = tmp_path / "dask"
+        sweep = subprocess.Popen(_cli("sweep", str(spec), "--out", str(out), "--scheduler", address), env=ENV,
+                                 cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120
+        while (not list((out / "parts").glob("part-*.parquet")) and sweep.poll() is None
+               and time.monotonic() < deadline):
+            time.sleep(0.05)
+        assert sweep.poll() is None, "the sweep ended before a worker could be killed"
+        os.killpg(procs[1].pid, signal.SIGKILL)  # one worker (and its nanny) dies mid-sweep
+        assert sum(pq.read_table(q).num_rows for q in (out / "parts").glob("part-*.parquet")) < 40
+        _, stderr = sweep.communicate(timeout=300)
+        assert sweep.returncode == 0, stderr
+        got = rows(out / "results.parquet")
+        assert len(got) == 40 and [r["index"] for r in got] == list(range(40))
+        assert same(got, rows(local / "results.parquet"))
+        workers = set(pq.read_table(out / "results.parquet").column("worker").to_pylist())
+        assert len(workers) >= 1
+    finally:
+        for proc in reversed(procs):
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            proc.wait(timeout=30)
