@@ -11,7 +11,8 @@ setup(
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
     # The fixed C of the engine and the terrain contact, read with importlib.resources.
-    package_data={f"{PACKAGE}.physics": ["*.c"], f"{PACKAGE}.physics.bondgraph": ["c/*.c", "c/*.h"]},
+    package_data={f"{PACKAGE}.physics": ["*.c"], f"{PACKAGE}.physics.spatial": ["*.c"],
+                  f"{PACKAGE}.physics.bondgraph": ["c/*.c", "c/*.h"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
