@@ -71,9 +71,11 @@ class Rover3DParams:
         return self.body.mass_kg * self.planar.gravity_m_s2
 
     def side_params(self) -> RoverParams:
-        """The planar rover one side is: half the mass and half the body pitch inertia."""
+        """The planar rover one side is: half the mass, and half the pitch inertia of the body with its two
+        rockers (the planar rocker turns with the body; each rocker adds its inertia about its axis)."""
         return dataclasses.replace(self.planar, mass_kg=0.5 * self.body.mass_kg,
-                                   pitch_inertia_kg_m2=0.5 * self.body.pitch_inertia_kg_m2)
+                                   pitch_inertia_kg_m2=0.5 * self.body.pitch_inertia_kg_m2
+                                   + self.links.rocker_inertia_kg_m2)
 
 
 RANGES: dict[str, tuple[float, float, bool]] = {

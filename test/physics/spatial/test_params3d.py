@@ -26,7 +26,7 @@ def test_each_side_is_the_planar_rover():
     assert p.planar == planar  # geometry, wheel, limits, motor, ground: config/rover.yaml's
     side = p.side_params()
     assert side.mass_kg == p.body.mass_kg / 2
-    assert side.pitch_inertia_kg_m2 == p.body.pitch_inertia_kg_m2 / 2
+    assert side.pitch_inertia_kg_m2 == p.body.pitch_inertia_kg_m2 / 2 + p.links.rocker_inertia_kg_m2
     assert side.geometry == planar.geometry and side.motor == planar.motor
 
 

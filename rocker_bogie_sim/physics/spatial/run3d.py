@@ -1,0 +1,140 @@
+"""Offline runs of the spatial plant: the start state (settled, sunk to the static load) and the
+C Rosenbrock integrator of the planar model (``rbs_ros``), sampled at a fixed rate."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import RockerBogieError
+from ..bondgraph.native import METHODS, geometry_dependencies, jacobian_structure
+from .kinematics3d import WHEELS3D, matrix_rpy
+from .params3d import CORNERS, SIDE_SIGN, SIDES
+from .plant3d import SpatialModel
+from .settle3d import settle3d
+
+ATOL = 1e-9
+MOMENTUM_ATOL = 1e-7
+CHUNK_S = 0.25
+MAX_PENETRATION_M = 0.05
+CALL_BUDGET_PER_S = 2_000_000
+
+
+def matrix_quaternion(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
+    tr = float(np.trace(R))
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        v = [0.0, 0.0, 0.0]
+        v[i] = 0.25 * s
+        v[j] = (R[j, i] + R[i, j]) / s
+        v[k] = (R[k, i] + R[i, k]) / s
+        q = [(R[k, j] - R[j, k]) / s, *v]
+    out = np.array(q, dtype=float)
+    return out / np.linalg.norm(out)
+
+
+def start_state3d(model: SpatialModel, x_rear_m: float, y_rear_m: float = 0.0, yaw_rad: float = 0.0,
+                  steer: dict[str, float] | None = None) -> np.ndarray:
+    """At rest, settled (:func:`settle3d`), lowered by the mean static load over the ground stiffness."""
+    p = model.params
+    s = settle3d(p, model.terrain, x_rear_m, y_rear_m, yaw_rad, steer)
+    x = np.zeros(len(model.states))
+    sink = p.weight_n / 6.0 / p.planar.ground.stiffness_n_per_m
+    for k, ax in enumerate(("x", "y", "z")):
+        x[model.index(f"{ax}_G")] = s.position_G[k] - (sink if ax == "z" else 0.0)
+    for k, v in enumerate(matrix_quaternion(s.R_body)):
+        x[model.index(f"q{k}")] = v
+    x[model.index("delta")] = s.joints.delta
+    for side in SIDES:
+        # beta = psi + theta_y - sign delta, with theta_y = 0 at the start.
+        x[model.index(f"psi_{side}")] = s.joints.beta(side) + SIDE_SIGN[side] * s.joints.delta
+    for c in CORNERS:
+        x[model.index(f"sigma_{c}")] = s.joints.steer_of(c)
+    return x
+
+
+@dataclass
+class SpatialRun:
+    t: np.ndarray
+    x: np.ndarray  # (samples, states)
+    probes: np.ndarray  # (samples, probes)
+    states: list[str]
+    probe_names: list[str]
+    error: str = ""
+    rhs_calls: int = 0
+    steps: int = 0
+
+    def state(self, name: str) -> np.ndarray:
+        return self.x[:, self.states.index(name)]
+
+    def probe(self, name: str) -> np.ndarray:
+        return self.probes[:, self.probe_names.index(name)]
+
+    def rpy(self) -> np.ndarray:
+        """(roll, pitch, yaw) per sample (rad), from the quaternion."""
+        from .kinematics3d import quaternion_matrix
+        q = np.column_stack([self.state(f"q{k}") for k in range(4)])
+        return np.array([matrix_rpy(quaternion_matrix(row)) for row in q])
+
+
+def inputs3d(voltage_v: float | np.ndarray, steer_rad: dict[str, float] | None = None) -> np.ndarray:
+    """The input vector: six armature voltages (one for all, or six), four steering commands."""
+    u = np.zeros(10)
+    u[:6] = np.broadcast_to(np.asarray(voltage_v, dtype=float), (6,))
+    for k, c in enumerate(CORNERS):
+        u[6 + k] = (steer_rad or {}).get(c, 0.0)
+    return u
+
+
+def run_spatial(model: SpatialModel, u: np.ndarray, duration_s: float, x0: np.ndarray, sample_hz: float = 200.0,
+                rtol: float = 1e-6, max_step_s: float = 0.02, method: str = "rodas4") -> SpatialRun:
+    """Integrate with constant inputs ``u`` (:func:`inputs3d`) from ``x0`` with the C integrator."""
+    native = model.native
+    if native is None:
+        raise RockerBogieError("the spatial plant's offline runs need the C engine (no C compiler works)")
+    if not (math.isfinite(duration_s) and 0.0 < duration_s <= 600.0):
+        raise RockerBogieError(f"duration {duration_s} s is out of range: use 0 < duration <= 600")
+    c = model.compiled
+    n, n_pr = len(c.states), len(c.probes)
+    n_samp = max(1, round(duration_s * sample_hz))
+    ts = np.linspace(0.0, duration_s, n_samp + 1)
+    xs = np.empty((n_samp + 1, n))
+    pr = np.empty((n_samp + 1, n_pr))
+    u_tab = np.ascontiguousarray(np.asarray(u, dtype=float).reshape(1, -1))
+    u_t = np.zeros(1)
+    xs[0] = x0
+    model.rhs(0.0, np.ascontiguousarray(x0, dtype=float), np.ascontiguousarray(u_tab[0]), np.empty(n), pr[0])
+    if native.rbs_indices is None:
+        cols, pat = jacobian_structure(c.equations, c.states)
+        geo = geometry_dependencies(c.equations, c.states, c.inputs, c.parameters)
+        pen = np.array([c.probes.index(f"pen_{w}") for w in WHEELS3D], dtype=np.int32)
+        native.rbs_indices = (cols, np.ascontiguousarray(pat), geo, pen)
+    cols, pat, geo, pen = native.rbs_indices
+    atol = np.array([MOMENTUM_ATOL if s.startswith("p_I_") and not s.startswith("p_I_L") else ATOL for s in c.states])
+    io = np.zeros(3)
+    stats = np.zeros(7, dtype=np.int64)
+    x = np.array(x0, dtype=float)
+    per_chunk = max(1, round(CHUNK_S * sample_hz))
+    k, error = 0, ""
+    while k < n_samp and not error:
+        k1 = min(n_samp, k + per_chunk)
+        t_end = float(ts[k1])
+        budget = int(CALL_BUDGET_PER_S * max(t_end - ts[k], 1.0 / sample_hz))
+        n_ok = native.ros(METHODS[method], io, x, t_end, u_tab, u_t, ts[k + 1:k1 + 1], xs[k + 1:k1 + 1],
+                          pr[k + 1:k1 + 1], rtol, atol, max_step_s, cols, pat, geo, pen, MAX_PENETRATION_M, budget,
+                          stats)
+        status = int(stats[5])
+        if status != 0:
+            error = f"integrator stopped at t = {io[0]:.4f} s (status {status})"
+        k += n_ok
+    m = k + 1
+    return SpatialRun(t=ts[:m], x=xs[:m], probes=pr[:m], states=list(c.states), probe_names=list(c.probes),
+                      error=error, rhs_calls=int(stats[2]), steps=int(stats[0]))

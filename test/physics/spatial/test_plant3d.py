@@ -1,0 +1,154 @@
+"""The spatial plant: SCAP causality, C = Python, the planar model on flat ground, power balance, a steady turn."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from rocker_bogie_sim.physics.simulate import run_offline
+from rocker_bogie_sim.physics.spatial.kinematics3d import WHEELS3D
+from rocker_bogie_sim.physics.spatial.params3d import load_params3d
+from rocker_bogie_sim.physics.spatial.plant3d import build_graph3d, build_model3d
+from rocker_bogie_sim.physics.spatial.run3d import inputs3d, run_spatial, start_state3d
+from rocker_bogie_sim.physics.spatial.steering import corner_steering, yaw_rate_for_radius
+from rocker_bogie_sim.physics.spatial.terrain25d import parse_terrain25d
+from rocker_bogie_sim.physics.terrain import flat
+
+P3 = load_params3d()
+V = 9.5
+
+
+@pytest.fixture(scope="module")
+def flat_model():
+    model = build_model3d(P3, parse_terrain25d("flat"))
+    if model.native is None:
+        pytest.skip("no C compiler")
+    return model
+
+
+def test_graph_has_integral_causality_and_the_euler_junction_structure():
+    g = build_graph3d(P3)
+    g.assign_causality()  # SCAP: raises on derivative causality or a conflict
+    gyrators = {n: e for n, e in g.elements.items() if n.startswith("MGY_")}
+    assert sorted(e.modulus for e in gyrators.values()) == ["p_I_Jx", "p_I_Jy", "p_I_Jz"]
+    # The ring: each gyrator joins the two other axes' junctions.
+    for name in gyrators:
+        ends = {b.src if b.dst == name else b.dst for b in g.bonds_of(name)}
+        assert ends == {f"1_w{a}" for a in "xyz" if a != name[-1]}
+    assert {"q0", "q1", "q2", "q3", "x_G", "y_G", "z_G", "delta", "psi_L", "psi_R"} <= set(g.integrators)
+
+
+def test_c_and_python_agree_bit_for_bit_on_random_states(flat_model):
+    terrain = parse_terrain25d("flat+rock:x=0.9,y=0.25,height=0.05,radius=0.25")
+    model = build_model3d(P3, terrain)
+    py = build_model3d(P3, terrain, native=False).compiled
+    x0 = start_state3d(model, 0.0)
+    rng = np.random.default_rng(3)
+    n, n_pr = len(x0), len(py.probes)
+    for _ in range(20):
+        x = x0 + rng.normal(0.0, 1e-3, n)
+        x[: len(py.momentum_states)] += rng.normal(0.0, 0.05, len(py.momentum_states))
+        u = inputs3d(rng.uniform(-12, 12, 6), dict(zip(("AL", "AR", "CL", "CR"), rng.uniform(-1, 1, 4), strict=True)))
+        dx_c, dx_p = np.empty(n), np.empty(n)
+        pr_c, pr_p = np.empty(n_pr), np.empty(n_pr)
+        model.rhs(0.0, x, u, dx_c, pr_c)
+        py.rhs(0.0, x, u, dx_p, pr_p)
+        # One assignment sequence, the same libm: bit for bit.
+        assert np.array_equal(dx_c, dx_p)
+        assert np.array_equal(pr_c, pr_p)
+
+
+@pytest.fixture(scope="module")
+def straight_runs(flat_model):
+    x0 = start_state3d(flat_model, 0.0)
+    spatial = run_spatial(flat_model, inputs3d(V), 6.0, x0)
+    planar = run_offline(P3.side_params(), flat(), V, 6.0)
+    assert not spatial.error and not planar.error
+    return spatial, planar
+
+
+def test_flat_ground_reduces_to_the_planar_rover_at_half_the_mass(straight_runs):
+    spatial, planar = straight_runs
+    t = planar.traj["t"]
+    assert np.allclose(spatial.t, t)
+    x3 = spatial.state("x_G")
+    x2 = planar.traj["x_G"]
+    assert abs(x3[-1] - x2[-1]) < 0.5e-3  # 0.5 mm after 6 s
+    travelled = x2 - x2[0]
+    assert np.all(np.abs((x3 - x3[0]) - travelled) <= 0.01 * np.maximum(travelled, 1e-3))
+    v3 = spatial.state("p_I_mx") / P3.body.mass_kg
+    steady = t > 1.0
+    v_ss = float(np.mean(planar.traj["v_G"][steady]))
+    assert np.max(np.abs(v3[steady] - planar.traj["v_G"][steady])) < 0.01 * v_ss
+    # Normal forces per wheel: each side's wheel is the planar wheel.
+    for w in ("A", "B", "C"):
+        n2 = float(np.mean(planar.traj[f"N_{w}"][steady]))
+        for side in "LR":
+            n3 = float(np.mean(spatial.probe(f"N_{w}{side}")[steady]))
+            assert abs(n3 - n2) < 0.02 * n2
+    rpy = spatial.rpy()
+    assert np.max(np.abs(rpy[:, 0])) < 1e-6 and np.max(np.abs(rpy[:, 2])) < 1e-6
+    assert np.max(np.abs(spatial.state("y_G"))) < 1e-6
+    assert np.max(np.abs(spatial.state("delta"))) < 1e-6
+
+
+def test_quaternion_stays_a_unit_quaternion(flat_model):
+    cmd = corner_steering(P3, 0.16, yaw_rate_for_radius(0.16, 1.0))
+    run = run_spatial(flat_model, inputs3d(V, cmd.steer_rad), 60.0, start_state3d(flat_model, 0.0), sample_hz=20.0)
+    assert not run.error
+    norm = np.sqrt(sum(run.state(f"q{k}") ** 2 for k in range(4)))
+    assert np.max(np.abs(norm - 1.0)) < 1e-9
+    assert np.ptp(np.unwrap(run.rpy()[:, 2])) > 2 * math.pi  # it turned more than a full circle
+
+
+def test_power_balance_while_turning_on_flat_ground(flat_model):
+    # Supplied = dissipated + stored change, with the supplied and dissipated power integrated as
+    # two extra states (the weight's work is part of the supply).
+    cmd = corner_steering(P3, 0.16, yaw_rate_for_radius(0.16, 1.5))
+    c = flat_model.compiled
+    n = len(c.states)
+    u = inputs3d(V, cmd.steer_rad)
+    i_s, i_d, i_e = (c.probes.index(k) for k in ("P_source", "P_dissipated", "E_stored"))
+    dx, pr = np.empty(n), np.empty(len(c.probes))
+
+    def f(t: float, y: np.ndarray) -> np.ndarray:
+        flat_model.rhs(t, np.ascontiguousarray(y[:n]), u, dx, pr)
+        return np.concatenate([dx, [pr[i_s], pr[i_d]]])
+
+    x0 = start_state3d(flat_model, 0.0)
+    sol = solve_ivp(f, (0.0, 5.0), np.concatenate([x0, [0.0, 0.0]]), method="LSODA", rtol=1e-8, atol=1e-10)
+    assert sol.success
+    flat_model.rhs(0.0, np.ascontiguousarray(x0), u, dx, pr)
+    e0 = pr[i_e]
+    flat_model.rhs(5.0, np.ascontiguousarray(sol.y[:n, -1]), u, dx, pr)
+    e1 = pr[i_e]
+    supplied, dissipated = sol.y[n, -1], sol.y[n + 1, -1]
+    assert supplied > 10.0
+    assert abs(supplied - dissipated - (e1 - e0)) < 1e-4 * supplied
+
+
+def test_steady_turn_follows_the_steering_kinematics(flat_model):
+    # Radius 1.5 m at about 0.16 m/s: each wheel's voltage in proportion to its inverse-kinematics
+    # speed. The yaw rate is v / R (v measured) within 2 %, the servos hold the commanded angles.
+    radius = 1.5
+    cmd = corner_steering(P3, 0.16, yaw_rate_for_radius(0.16, radius))
+    w_ref = 0.16 / P3.planar.wheel_radius_m
+    volts = np.array([V * cmd.wheel_speed_rad_s[w] / w_ref for w in WHEELS3D])
+    run = run_spatial(flat_model, inputs3d(volts, cmd.steer_rad), 8.0, start_state3d(flat_model, 0.0))
+    assert not run.error
+    late = run.t > 4.0
+    yaw = np.unwrap(run.rpy()[:, 2])
+    rate = np.polyfit(run.t[late], yaw[late], 1)[0]
+    # Speed of the middle axle's midpoint M (the reference point of the kinematics), from the body's
+    # velocity and yaw rate: |v_G + w x (M - G)| along the heading.
+    vx, vy = run.state("p_I_mx") / P3.body.mass_kg, run.state("p_I_my") / P3.body.mass_kg
+    speed = float(np.mean(np.hypot(vx, vy)[late]))
+    g = P3.planar.geometry
+    # In the body frame v_M = (v, 0) and v_G = v_M + w z x (G - M) = (v, w d), d = x_G - x_B.
+    v_m = math.sqrt(max(speed * speed - (rate * (g.G[0] - g.B[0])) ** 2, 0.0))
+    assert abs(rate - v_m / radius) < 0.02 * abs(v_m / radius)
+    for corner, angle in cmd.steer_rad.items():
+        assert abs(run.state(f"sigma_{corner}")[-1] - angle) < 1e-3
