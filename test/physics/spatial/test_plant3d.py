@@ -1,4 +1,4 @@
-"""The spatial plant: SCAP causality, C = Python, the planar model on flat ground, power balance, a steady turn."""
+"""The spatial plant: SCAP causality, C = Python, the planar model, power balance, a steady turn, a lateral slope."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from rocker_bogie_sim.physics.spatial.plant3d import build_graph3d, build_model3
 from rocker_bogie_sim.physics.spatial.run3d import inputs3d, run_spatial, start_state3d
 from rocker_bogie_sim.physics.spatial.steering import corner_steering, yaw_rate_for_radius
 from rocker_bogie_sim.physics.spatial.terrain25d import parse_terrain25d
-from rocker_bogie_sim.physics.terrain import flat
+from rocker_bogie_sim.physics.terrain import flat, parse_terrain
 
 P3 = load_params3d()
 V = 9.5
@@ -152,3 +152,41 @@ def test_steady_turn_follows_the_steering_kinematics(flat_model):
     assert abs(rate - v_m / radius) < 0.02 * abs(v_m / radius)
     for corner, angle in cmd.steer_rad.items():
         assert abs(run.state(f"sigma_{corner}")[-1] - angle) < 1e-3
+
+
+def test_uniform_slope_reduces_to_the_planar_rover():
+    # The whole rover on a 30 degree incline (no kink under it): each side is the planar rover.
+    spec = "slope:angle=30,start=-5"
+    model = build_model3d(P3, parse_terrain25d(spec))
+    spatial = run_spatial(model, inputs3d(V), 4.0, start_state3d(model, 0.0))
+    planar = run_offline(P3.side_params(), parse_terrain(spec), V, 4.0)
+    assert not spatial.error and not planar.error
+    travelled = planar.traj["x_G"][-1] - planar.traj["x_G"][0]
+    assert travelled > 0.2
+    assert abs(spatial.state("x_G")[-1] - planar.traj["x_G"][-1]) < 0.01 * travelled
+    steady = planar.traj["t"] > 1.0
+    for w in ("A", "B", "C"):
+        n2 = float(np.mean(planar.traj[f"N_{w}"][steady]))
+        n3 = float(np.mean(spatial.probe(f"N_{w}L")[steady]))
+        assert abs(n3 - n2) < 0.02 * max(n2, 1.0)
+
+
+def test_lateral_slope_loads_follow_the_two_support_lines(tmp_path):
+    # Terrain tilted about X by gamma, rover at rest (0 V): a rigid body on two support lines w apart
+    # with its CoM h above the ground midway between them. Moments about the downhill line:
+    # N_up = W (cos g / 2 - sin g h / w), N_down = W (cos g / 2 + sin g h / w).
+    g = math.radians(15.0)
+    i = np.arange(101) * 0.1 - 5.0
+    np.save(tmp_path / "plane.npy", math.tan(g) * i[:, None] + 0.0 * i[None, :])
+    model = build_model3d(P3, parse_terrain25d(f"heightmap:{tmp_path / 'plane.npy'},resolution=0.1,origin_x=-5,"
+                                               "origin_y=-5"))
+    run = run_spatial(model, inputs3d(0.0), 3.0, start_state3d(model, -0.3))
+    assert not run.error
+    geom = P3.planar.geometry
+    h = geom.G[1] - geom.C[1] + P3.planar.wheel_radius_m
+    w = P3.track_width_m
+    weight = P3.weight_n
+    up = sum(float(run.probe(f"N_{k}L")[-1]) for k in "ABC")  # the left side is uphill
+    down = sum(float(run.probe(f"N_{k}R")[-1]) for k in "ABC")
+    assert abs(up - weight * (math.cos(g) / 2 - math.sin(g) * h / w)) < 0.02 * up
+    assert abs(down - weight * (math.cos(g) / 2 + math.sin(g) * h / w)) < 0.02 * down
