@@ -37,6 +37,20 @@ def wheel_torque_nm(current: float, motor: MotorParams) -> float:
     return motor.gear_ratio * motor.torque_constant_nm_per_a * current
 
 
+def current_for_wheel_torque_a(torque_nm: float, motion_sign: float, motor: MotorParams) -> float:
+    """Current that puts ``torque_nm`` on the wheel after the gearhead's losses (steady, N m -> A).
+
+    The inverse of the drive law at the wheel, tau = n k_t i - s (n tau_c + (1 - eta) n k_t |i|),
+    with ``motion_sign`` s = tanh(omega / omega_eps) in [-1, 1] the sign of the wheel's motion
+    relative to its link (the losses oppose it).
+    """
+    n, kt = motor.gear_ratio, motor.torque_constant_nm_per_a
+    s = max(-1.0, min(1.0, motion_sign))
+    num = torque_nm + s * n * motor.coulomb_friction_nm
+    loss = 1.0 - motor.gear_efficiency
+    return num / (n * kt * (1.0 - s * loss)) if num >= 0.0 else num / (n * kt * (1.0 + s * loss))
+
+
 def damping_nm_s_per_rad(motor: MotorParams) -> float:
     """Back-EMF damping of the law at the motor shaft: k_t k_e / R (N m s/rad)."""
     return motor.torque_constant_nm_per_a * motor.back_emf_v_s_per_rad / motor.resistance_ohm
