@@ -153,3 +153,31 @@ def test_a_body_driven_into_the_ground_stops_the_run(tmp_path: Path):
     config.write_text(low)
     error, _, _ = stopped_run(tmp_path, "step", "--config", str(config))
     assert re.search(r"physically impossible at t = [0-9.]+ s: the body's CoM G is [0-9.]+ mm inside the ground", error)
+
+
+def test_simulate_with_a_control_law_adds_its_figures(tmp_path: Path):
+    out = tmp_path / "traction"
+    p = run("simulate", "flat", "--duration", "2", "--control", "traction", "--speed", "0.2", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["control"] == "traction" and s["oracle"] is False and s["speed_m_s"] == 0.2
+    assert s["crossed"] is None  # flat ground has no obstacle
+    assert math.isclose(s["mean_speed_m_s"] * 2.0, s["distance_m"], rel_tol=1e-9)
+    assert s["distance_m"] > 0.3  # most of 2 s at 0.2 m/s after the start
+    # Energy: more than the rolling resistance's work c m g per metre, and finite per metre.
+    assert s["energy_per_m_j"] > 0.05 * 17.5 * 9.81
+    assert set(s["mean_slip_m_s"]) == set(s["peak_current_a"]) == set(s["wheel_events"]) == {"front", "middle", "rear"}
+    assert all(0.0 < i < 4.0 + 1e-6 + 24.0 / 2.32 for i in s["peak_current_a"].values())
+    assert "control traction: not crossed" not in p.stdout and "control traction:" in p.stdout
+
+
+@pytest.mark.parametrize("args, match", [
+    (("--control", "fast"), "--control 'fast' is unknown: use one of open, speed, coordinated, traction, climb"),
+    (("--control", "open", "--voltage", "9"), "--voltage is the constant-voltage run"),
+    (("--oracle",), "--oracle needs --control LAW"),
+    (("--control", "open", "--voltage-limit", "0"), "--voltage-limit"),
+])
+def test_bad_control_options_are_one_line(tmp_path: Path, args, match):
+    p = run("simulate", "flat", "--duration", "0.5", "--out", str(tmp_path / "x"), *args)
+    assert p.returncode == 2
+    assert match in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr

@@ -58,6 +58,9 @@ RANGES: dict[str, dict[str, Range]] = {
         "--duration": Range(0.0, 600.0, lo_open=True, unit="s", symbol="S"),
         "--voltage": Range(-48.0, 48.0, unit="V", symbol="V"),
         "--friction": Range(0.0, 5.0, lo_open=True, symbol="MU"),
+        "--speed": Range(-2.0, 2.0, unit="m/s", symbol="M_S"),
+        "--voltage-limit": Range(0.0, 48.0, lo_open=True, unit="V", symbol="V"),
+        "--control-rate": Range(1.0, 1000.0, unit="Hz", symbol="HZ"),
     },
     "climbmap": {
         "--voltage": Range(-48.0, 48.0, unit="V", symbol="V"),

@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from ..control.laws import DEFAULT_VOLTAGE_LIMIT_V, LAWS, NOMINAL_SPEED_M_S, make_law
+from ..control.offline import DEFAULT_RATE_HZ, control_summary, obstacle_goal_x, run_closed_loop
 from ..errors import RockerBogieError
 from ..paths import check_output_dir, check_output_file
 from ..physics.bondgraph.dot import to_dot
@@ -52,6 +54,19 @@ def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None
     sim.add_argument("--bag", action="store_true",
                      help="also write DIR/bag: the plant's topics from this run, as the recorder writes them")
     sim.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="storage of --bag (mcap)")
+    sim.add_argument("--control", metavar="LAW",
+                     help="run a control law in closed loop with the fixed-step plant (as the plant node) instead of a "
+                          "constant voltage: open, speed, coordinated, traction or climb (docs/control.md)")
+    sim.add_argument("--speed", type=finite, default=NOMINAL_SPEED_M_S, metavar="M_S",
+                     help=f"--control: the commanded speed (m/s; default {NOMINAL_SPEED_M_S:g})")
+    sim.add_argument("--voltage-limit", type=finite, default=DEFAULT_VOLTAGE_LIMIT_V, metavar="V",
+                     help=f"--control: the law's output clamp (V; default {DEFAULT_VOLTAGE_LIMIT_V:g}, "
+                          "the motors' winding)")
+    sim.add_argument("--control-rate", type=finite, default=DEFAULT_RATE_HZ, metavar="HZ",
+                     help=f"--control: the law's rate, zero-order hold between (Hz; default {DEFAULT_RATE_HZ:g})")
+    sim.add_argument("--oracle", action="store_true",
+                     help="--control: give the law the plant's true contact angles instead of the estimator's "
+                          "(for comparison only)")
     sim.set_defaults(func=cmd_simulate)
 
     gr = sub.add_parser("graph", parents=[config], help="draw the rover's bond graph (Graphviz DOT)",
@@ -125,10 +140,25 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         bar.update(t - last[0])
         last[0] = t
 
+    law = None
+    if args.control is not None:
+        if args.control not in LAWS:
+            raise RockerBogieError(f"--control '{args.control}' is unknown: use one of {', '.join(LAWS)}")
+        if args.voltage is not None:
+            raise RockerBogieError("--voltage is the constant-voltage run: with --control give --speed "
+                                   "(and --voltage-limit)")
+        law = make_law(args.control, params, voltage_limit_v=args.voltage_limit)
+    elif args.oracle:
+        raise RockerBogieError("--oracle needs --control LAW")
     wall = time.perf_counter()
+    res: Any
     try:
-        res = run_offline(params, sc.terrain, sc.voltage_v, sc.duration_s, x_rear_m=sc.x_rear_m, progress=progress,
-                          model=model, method=args.method)
+        if law is not None:
+            res = run_closed_loop(params, sc.terrain, law, sc.duration_s, args.speed, x_rear_m=sc.x_rear_m,
+                                  rate_hz=args.control_rate, oracle=args.oracle, progress=progress)
+        else:
+            res = run_offline(params, sc.terrain, sc.voltage_v, sc.duration_s, x_rear_m=sc.x_rear_m,
+                              progress=progress, model=model, method=args.method)
     finally:
         bar.close()
     wall = time.perf_counter() - wall
@@ -142,11 +172,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "events": res.events,
         "error": res.error or None,
         "real_time_factor": float(traj["t"][-1] / wall) if wall > 0 else None,
-        "method": res.method,
+        "method": res.method if law is None else "stepper",
     }
+    if law is not None:
+        summary["voltage_v"] = None
+        control: dict[str, Any] = dict(control_summary(res, params, obstacle_goal_x(sc.terrain, params.wheel_radius_m)))
+        summary.update({"speed_m_s": args.speed, "voltage_limit_v": args.voltage_limit,
+                        "control_rate_hz": args.control_rate,
+                        **control})
     write_outputs(out, traj, summary)
     if args.bag:
-        _write_bag(out / "bag", res, params, sc, summary, args.storage)
+        _write_bag(out / "bag", res, params, sc, summary, args.storage, getattr(res, "volts", None))
     from ..analysis.sim_plots import save_all
 
     gif_bar = tqdm(total=1, desc="animation", unit="frame", file=sys.stderr, disable=None) if args.gif else None
@@ -168,6 +204,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
              else ""))
     for ev in res.events[:20]:
         print(f"  {ev['time']:6.2f} s  {ev['wheel']:<6} {ev['what']}")
+    if law is not None:
+        epm = summary["energy_per_m_j"]
+        print(f"control {args.control}{' (oracle contact angles)' if args.oracle else ''}: "
+              + ({True: "crossed, ", False: "not crossed, "}.get(summary["crossed"], ""))
+              + (f"{epm:.1f} J/m, " if epm is not None else "")
+              + "peak current " + ", ".join(f"{v:.2f}" for v in summary["peak_current_a"].values()) + " A, "
+              + "mean slip " + ", ".join(f"{1e3 * v:.1f}" for v in summary["mean_slip_m_s"].values()) + " mm/s")
     print(f"wrote {out}/trajectory.csv, summary.json, trajectories.png, velocity.png, forces.png"
           + (", animation.gif" if args.gif else "") + (f", bag/ ({args.storage})" if args.bag else ""))
     if res.error:
@@ -177,15 +220,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _write_bag(path: Path, res: Any, params: RoverParams, sc: Scenario, summary: dict[str, Any],
-               storage: str) -> None:
+               storage: str, volts: np.ndarray | None = None) -> None:
     from ..bag.offline import write_offline_bag
 
     if path.exists():
         shutil.rmtree(path)
     t = res.traj["t"]
-    volts = np.vstack([np.full(len(t), float(sc.voltage_v))] * 3)
+    if volts is None:
+        volts = np.vstack([np.full(len(t), float(sc.voltage_v))] * 3)
     info = {"source": "rocker-bogie simulate", "scenario": sc.name, "terrain": sc.terrain.spec,
-            "voltage_v": sc.voltage_v, "friction_coefficient": params.ground.friction_coefficient}
+            "voltage_v": summary["voltage_v"], "friction_coefficient": params.ground.friction_coefficient}
+    if summary.get("control"):
+        info["control"] = summary["control"]
     if res.error:
         info["error"] = res.error
     write_offline_bag(path, res.traj, res.extra, params, volts, {k: str(v) for k, v in info.items()}, storage,

@@ -252,7 +252,7 @@ class ClimbLaw(TractionLaw):
     def __init__(self, params: RoverParams, voltage_limit_v: float = DEFAULT_VOLTAGE_LIMIT_V,
                  stall_fraction: float = 0.25, stall_window_s: float = 1.0, backoff_m_s: float = 0.15,
                  backoff_s: float = 1.5, runup_m_s: float = 0.4, runup_s: float = 4.0, max_attempts: int = 4,
-                 progress_gain_per_s: float = 0.1, **traction: float) -> None:
+                 progress_gain_per_s: float = 0.02, **traction: float) -> None:
         super().__init__(params, voltage_limit_v, **traction)
         self.stall_fraction = _check("stall_fraction", stall_fraction)
         self.stall_window_s = _check("stall_window_s", stall_window_s, open_lo=True)

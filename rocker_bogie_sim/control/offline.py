@@ -28,7 +28,7 @@ from .laws import Law
 from .measurements import from_snapshot
 
 DEFAULT_RATE_HZ = 100.0
-DEFAULT_PHYSICS_RATE_HZ = 1000.0
+DEFAULT_PHYSICS_RATE_HZ = 4000.0
 
 
 @dataclass
@@ -120,6 +120,13 @@ def run_closed_loop(params: RoverParams, terrain: Terrain, law: Law, duration_s:
     return ClosedLoopResult(traj=traj, extra=extra, volts=volts[:, :end], estimate_rad=est[:, :end],
                             truth_rad=truth[:, :end], modes=modes, law=law.name, oracle=oracle, error=error,
                             events=detect_events(traj, extra) + stop_events)
+
+
+def obstacle_goal_x(terrain: Terrain, wheel_radius_m: float) -> float | None:
+    """The x the rear wheel's centre must pass to have crossed: a wheel radius past the terrain's last
+    inner vertex (a step's face, a ditch's far wall, a slope's foot); None on flat ground."""
+    inner = terrain.vertices[1:-1, 0]
+    return float(inner.max()) + wheel_radius_m if len(inner) else None
 
 
 def estimator_error_deg(res: ClosedLoopResult, min_normal_n: float = 1.0) -> dict[str, dict[str, float]]:
