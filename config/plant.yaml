@@ -11,6 +11,13 @@ plant:
     x_rear_m: 0.0
     physics_rate_hz: 1000.0
     real_time_factor: 1.0
+    # sim backend only: the simulated imu (noise standard deviations and biases)
+    imu_pitch_noise_rad: 0.0
+    imu_rate_noise_rad_s: 0.0
+    imu_accel_noise_m_s2: 0.0
+    imu_pitch_bias_rad: 0.0
+    imu_rate_bias_rad_s: 0.0
+    imu_accel_bias_m_s2: 0.0
     # hardware backends only: the motor controllers on the CAN bus
     can:
       interface: "socketcan"      # python-can interface (socketcan, virtual, udp_multicast, ...)

@@ -101,6 +101,15 @@ PLANT = _table(
            fixed_while_running=True),
     Option("command_queue_depth", 1, "wheel_voltages subscription depth (best effort, keep last)", "", 1, 10000,
            read_only=True),
+    # The simulated IMU (sim backend only): white noise (standard deviations) and constant biases.
+    Option("imu_pitch_noise_rad", 0.0, "imu: pitch noise (standard deviation)", "rad", 0.0, 1.0, read_only=True),
+    Option("imu_rate_noise_rad_s", 0.0, "imu: pitch-rate noise (standard deviation)", "rad/s", 0.0, 10.0,
+           read_only=True),
+    Option("imu_accel_noise_m_s2", 0.0, "imu: acceleration noise per axis (standard deviation)", "m/s^2", 0.0, 100.0,
+           read_only=True),
+    Option("imu_pitch_bias_rad", 0.0, "imu: pitch bias", "rad", -1.0, 1.0, read_only=True),
+    Option("imu_rate_bias_rad_s", 0.0, "imu: pitch-rate bias", "rad/s", -10.0, 10.0, read_only=True),
+    Option("imu_accel_bias_m_s2", 0.0, "imu: acceleration bias, both axes", "m/s^2", -100.0, 100.0, read_only=True),
     # Hardware backends only (passed to them as options without the "can." prefix).
     *(Option(CAN_PREFIX + o.name, o.default, o.description, o.unit, o.lo, o.hi, o.read_only) for o in CAN.values()),
 )
@@ -117,6 +126,10 @@ CONTROLLER = _table(
     Option("cmd_timeout_s", 0.5, "0 target after this", "s", 0.0),
     Option("joint_states_timeout_s", 0.5, "0 V when no valid joint_states came for this long", "s", 0.0,
            lo_open=True),
+    Option("imu_timeout_s", 0.5, "0 V when no valid imu came for this long (the modes that estimate contact angles)",
+           "s", 0.0, lo_open=True),
+    Option("mode", "speed", "control law: open | speed | coordinated | traction | climb (docs/control.md)",
+           read_only=True),
     Option("stamped", False, "cmd_vel is TwistStamped", read_only=True),
 )
 """The ``controller`` node's parameters."""

@@ -56,7 +56,7 @@ def _documented(text: str) -> dict[str, Any]:
     """``name`` (default ...) pairs of a parameter paragraph; the default as YAML reads it."""
     text = " ".join(text.split())
     out = {}
-    for m in re.finditer(r"`([a-z_.]+)`(?: \((`[^`]*`|[^ ,;:)]+))?", text):
+    for m in re.finditer(r"`([a-z0-9_.]+)`(?: \((`[^`]*`|[^ ,;:)]+))?", text):
         name, shown = m.group(1), m.group(2)
         out[name] = None if shown is None else yaml.safe_load(shown.strip("`"))
     return out

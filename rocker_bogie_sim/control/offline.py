@@ -1,7 +1,7 @@
 """The laws in closed loop with the simulated plant, offline (no rclpy here).
 
 :func:`run_closed_loop` runs a law at its control rate against the same fixed-step plant the
-``plant`` node runs (:class:`physics.plant.SimPlant`, 1 kHz by default): each control period the
+``plant`` node runs (:class:`physics.plant.SimPlant`, at :data:`DEFAULT_PHYSICS_RATE_HZ`): each control period the
 plant's readings become :class:`~.measurements.Measurements` (the IMU's acceleration is the CoM's
 velocity change over the period, so integrating it gives the velocity back exactly), the law
 gives three voltages, and they are held over the period (zero-order hold). A contact-angle
@@ -29,6 +29,8 @@ from .measurements import from_snapshot
 
 DEFAULT_RATE_HZ = 100.0
 DEFAULT_PHYSICS_RATE_HZ = 4000.0
+"""The plant's fixed step offline: 4 kHz (the node's default is 1 kHz; there, a run-up at 0.4 m/s into a
+0.14 m step made the semi-implicit stepper blow up at mu = 0.6)."""
 
 
 @dataclass

@@ -1,18 +1,23 @@
-"""The ``controller`` node: cmd_vel in, wheel_voltages out (PI wheel-speed loop per wheel).
+"""The ``controller`` node: cmd_vel in, wheel_voltages out, through a control law (``mode``).
 
-Each wheel gets the target speed v / r from the forward velocity of ``cmd_vel``. The voltage is
-the back-EMF feedforward k_e n omega* plus a PI correction on the measured wheel speed from
-``joint_states``, clamped to ``voltage_limit`` with the integrator frozen while the output
-saturates (anti-windup). The planar model drives straight: a command with a non-zero
-angular.z is rejected with a warning. After ``cmd_timeout_s`` without cmd_vel the target is 0.
+``mode`` picks the law of ``control/laws.py`` (docs/control.md): ``open`` (equal voltage),
+``speed`` (the default: a PI wheel-speed loop per wheel with back-EMF feedforward, clamped to
+``voltage_limit`` with anti-windup), ``coordinated``, ``traction`` or ``climb``. The node uses only
+what a rover measures: ``joint_states`` (wheel speeds relative to their links; rocker and bogie),
+``motor_states`` (currents), ``imu`` (sensor_msgs/Imu: pitch, pitch rate, acceleration; needed by
+``coordinated``, ``traction`` and ``climb``) and ``cmd_vel`` (its forward speed; the planar model
+drives straight: a non-zero angular.z is rejected). After ``cmd_timeout_s`` without cmd_vel the
+target is 0.
 
-Bad input never reaches the output (the rules are in ``control/wheel.py``): a non-finite cmd_vel
-is rejected (the last valid one stays, and times out); a joint_states with a non-finite wheel
-velocity is rejected and every wheel is held at 0 V until a valid one arrives, as
-when no valid joint_states came for ``joint_states_timeout_s``. Rejections are counted, warned
-about at most every 2 s and reported on /diagnostics (1 Hz). The loop runs on the steady clock
-(``use_sim_time`` does not stop it); the integrators and timeouts count at most five control
-periods per tick, so a pause of the process does not wind them up.
+Bad input never reaches the output (the rules are in ``control/node_logic.py``): a non-finite
+cmd_vel is rejected (the last valid one stays, and times out); a joint_states or imu reading with
+a non-finite value is rejected and every wheel is held at 0 V until a valid one arrives, as when
+no valid one came for ``joint_states_timeout_s`` or ``imu_timeout_s``. Rejections are counted,
+warned about at most every 2 s and reported on /diagnostics (1 Hz), with the hold and its reason.
+``kp``, ``ki``, ``voltage_limit`` and the timeouts take effect when set while the node runs
+(checked in the on-set callback, applied in the post-set one). The loop runs on the steady clock
+(``use_sim_time`` does not stop it); the law's integrators and the timeouts count at most five
+control periods per tick, so a pause of the process does not wind them up.
 """
 
 from __future__ import annotations
@@ -32,22 +37,24 @@ from rclpy.clock import Clock, ClockType  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rocker_bogie_msgs.msg import WheelVoltages  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
+from rocker_bogie_msgs.msg import MotorStates, WheelVoltages  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
 
 from .. import params_schema as schema  # noqa: E402
-from ..control.wheel import SpeedController  # noqa: E402
+from ..control.laws import LAWS, SpeedLaw, make_law  # noqa: E402
+from ..control.node_logic import LawController  # noqa: E402
 from ..errors import RockerBogieError  # noqa: E402
+from ..hal.imu import planar_from_ros  # noqa: E402
 from ..physics.params import WHEEL_ORDER, load_params  # noqa: E402
 from .parameters import declare_all, descriptor, usage  # noqa: E402
 from .spin import run_node  # noqa: E402
 
-WHEEL_JOINTS = tuple(f"wheel_{w}" for w in WHEEL_ORDER)
 PARAMETERS = {name: (o.default, descriptor(o, typed=False)) for name, o in schema.CONTROLLER.items()}
 """Typed by rclpy from the default; the ranges are checked by number_problem."""
 MAX_RATE_HZ = schema.CONTROLLER_MAX_RATE_HZ
 TUNABLE = tuple(name for name, o in schema.CONTROLLER.items() if o.ranged and not o.read_only)
 """Parameters that may change while the node runs (each a finite number in its range)."""
+WARN_EVERY_S = 2.0
 
 
 def number_problem(name: str, value: Any) -> str | None:
@@ -68,58 +75,92 @@ class ControllerNode(Node):
             if problem is not None:
                 raise RockerBogieError(problem)
             g[name] = float(g[name])
+        if g["mode"] not in LAWS:
+            raise RockerBogieError(f"parameter 'mode' = {g['mode']!r} is unknown: use one of {', '.join(LAWS)}")
         params = load_params(g["rover_config"] or None)
-        m = params.motor
-        self.ctl = SpeedController(g["kp"], g["ki"], m.back_emf_v_s_per_rad * m.gear_ratio, g["voltage_limit"],
-                                   params.wheel_radius_m, len(WHEEL_ORDER), 1.0 / g["rate_hz"],
-                                   g["cmd_timeout_s"], g["joint_states_timeout_s"])
+        options: dict[str, Any] = {"voltage_limit_v": g["voltage_limit"]}
+        if g["mode"] in ("speed", "coordinated"):
+            options.update(kp=g["kp"], ki=g["ki"])
+        law = make_law(g["mode"], params, **options)
+        self.ctl = LawController(law, 1.0 / g["rate_hz"], g["cmd_timeout_s"], g["joint_states_timeout_s"],
+                                 g["imu_timeout_s"])
         self.cfg = g
         self._reported_hold: str | None = None
-        self._reported_counts = (0, 0)
+        self._reported_counts = (0, 0, 0, 0)
         msg_type: Any = TwistStamped if g["stamped"] else Twist
         # Best effort: matches best-effort and reliable publishers alike; only the latest command is used.
         self.create_subscription(msg_type, "cmd_vel", self._on_cmd,
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.create_subscription(JointState, "joint_states", self._on_joints, 10)
+        self.create_subscription(Imu, "imu", self._on_imu, 10)
+        self.create_subscription(MotorStates, "motor_states", self._on_motors, 10)
         self.pub = self.create_publisher(WheelVoltages, "wheel_voltages",
                                          QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics",
                                               QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0 / g["rate_hz"], self._tick, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self.get_logger().info(f"mode '{g['mode']}', {g['rate_hz']:g} Hz, voltage limit {g['voltage_limit']:g} V")
 
-    # ----------------------------------------------------------------- inputs
+    # ----------------------------------------------------------------- parameters
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        """Check only: a refused change leaves every value as it was."""
         for p in changes:
             problem = number_problem(p.name, p.value) if p.name in TUNABLE else None
             if problem is not None:
                 return SetParametersResult(successful=False, reason=problem)
-        for p in changes:
-            if p.name not in TUNABLE:
-                continue
-            value = float(p.value)
-            self.cfg[p.name] = value
-            for loop in self.ctl.loops:
-                loop.kp, loop.ki, loop.limit = self.cfg["kp"], self.cfg["ki"], self.cfg["voltage_limit"]
-            self.ctl.cmd_timeout_s = self.cfg["cmd_timeout_s"]
-            self.ctl.measurement_timeout_s = self.cfg["joint_states_timeout_s"]
         return SetParametersResult(successful=True)
+
+    def _after_set_parameters(self, changes: list[Parameter]) -> None:
+        """Apply the accepted changes: the next tick runs with them."""
+        for p in changes:
+            if p.name in TUNABLE:
+                self.cfg[p.name] = float(p.value)
+        c, ctl = self.cfg, self.ctl
+        if isinstance(ctl.law, SpeedLaw):
+            ctl.law.set_gains(c["kp"], c["ki"], c["voltage_limit"])
+        ctl.law.voltage_limit_v = c["voltage_limit"]
+        ctl.cmd_timeout_s = c["cmd_timeout_s"]
+        ctl.joint_states_timeout_s = c["joint_states_timeout_s"]
+        ctl.imu_timeout_s = c["imu_timeout_s"]
+
+    # ----------------------------------------------------------------- inputs
+    def _warn(self, what: str, count: int, problem: str) -> None:
+        self.get_logger().warning(f"rejected {what} ({count} so far): {problem}", throttle_duration_sec=WARN_EVERY_S)
 
     def _on_cmd(self, msg: Any) -> None:
         t = msg.twist if self.cfg["stamped"] else msg
         problem = self.ctl.command((float(t.linear.x), float(t.linear.y), float(t.linear.z)),
                                    (float(t.angular.x), float(t.angular.y), float(t.angular.z)), time.monotonic())
         if problem is not None:
-            self.get_logger().warning(f"rejected cmd_vel ({self.ctl.cmd_rejected} so far): {problem}",
-                                      throttle_duration_sec=2.0)
+            self._warn("cmd_vel", self.ctl.cmd_rejected, problem)
 
     def _on_joints(self, msg: JointState) -> None:
-        problem = self.ctl.measure(list(msg.name), list(msg.velocity), WHEEL_JOINTS, time.monotonic())
+        problem = self.ctl.joints(list(msg.name), list(msg.position), list(msg.velocity), time.monotonic())
         if problem is not None:
-            self.get_logger().warning(f"rejected joint_states ({self.ctl.measurements_rejected} so far): {problem}; "
-                                      f"wheels at 0 V until a valid one", throttle_duration_sec=2.0)
+            self._warn("joint_states", self.ctl.joints_rejected, problem + "; wheels at 0 V until a valid one")
+
+    def _on_imu(self, msg: Imu) -> None:
+        o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+        pitch, rate, fx, fy = planar_from_ros((o.x, o.y, o.z, o.w), w.y, (a.x, a.y, a.z))
+        problem = self.ctl.imu(pitch, rate, fx, fy, time.monotonic())
+        if problem is not None and self.ctl.needs_imu:
+            self._warn("imu", self.ctl.imu_rejected, problem + "; wheels at 0 V until a valid one")
+
+    def _on_motors(self, msg: MotorStates) -> None:
+        names = list(msg.names)
+        try:
+            currents = [float(msg.current[names.index(w)]) for w in WHEEL_ORDER]
+        except (ValueError, IndexError):
+            self.ctl.motors_rejected += 1
+            self._warn("motor_states", self.ctl.motors_rejected, f"names {names} lack a wheel of {WHEEL_ORDER}")
+            return
+        problem = self.ctl.motors(currents, time.monotonic())
+        if problem is not None:
+            self._warn("motor_states", self.ctl.motors_rejected, problem)
 
     # ----------------------------------------------------------------- loop
     def _tick(self) -> None:
@@ -129,28 +170,34 @@ class ControllerNode(Node):
         hold = self.ctl.holding()
         if hold != self._reported_hold:
             self._reported_hold = hold
-            if hold is not None and self.ctl.measurement_valid:  # rejections have their own warning
+            if hold is not None and "rejected" not in hold:  # rejections have their own warning
                 self.get_logger().warning(f"{hold}: wheels at 0 V")
             elif hold is None:
-                self.get_logger().info("valid joint_states again: wheel loops running")
+                self.get_logger().info("valid inputs again: the law runs")
         self.pub.publish(WheelVoltages(names=list(WHEEL_ORDER), volts=volts))
 
     def _publish_diagnostics(self) -> None:
         ctl = self.ctl
         hold = ctl.holding()
-        counts = (ctl.measurements_rejected, ctl.cmd_rejected)
-        new_js, new_cmd = (n - n0 for n, n0 in zip(counts, self._reported_counts, strict=True))
+        counts = (ctl.joints_rejected, ctl.imu_rejected, ctl.motors_rejected, ctl.cmd_rejected)
+        new = [n - n0 for n, n0 in zip(counts, self._reported_counts, strict=True)]
         self._reported_counts = counts
+        waiting = ctl.waiting()
         if hold is not None:
             level, message = DiagnosticStatus.WARN, f"wheels at 0 V: {hold}"
-        elif ctl.speeds is None:
-            level, message = DiagnosticStatus.WARN, "waiting for joint_states"
-        elif new_js or new_cmd:
-            level, message = DiagnosticStatus.WARN, f"rejected {new_js} joint_states, {new_cmd} cmd_vel in 1 s"
+        elif waiting is not None:
+            level, message = DiagnosticStatus.WARN, waiting
+        elif any(new):
+            level, message = DiagnosticStatus.WARN, (f"rejected {new[0]} joint_states, {new[1]} imu, "
+                                                     f"{new[2]} motor_states, {new[3]} cmd_vel in 1 s")
         else:
             level, message = DiagnosticStatus.OK, "running"
-        values = {"joint_states_rejected": str(ctl.measurements_rejected), "cmd_vel_rejected": str(ctl.cmd_rejected),
-                  "held_ticks": str(ctl.held_ticks), "target_m_s": f"{ctl.target_m_s:.4f}"}
+        values = {"mode": self.cfg["mode"], "law_state": ctl.law.mode,
+                  "joint_states_rejected": str(ctl.joints_rejected), "imu_rejected": str(ctl.imu_rejected),
+                  "motor_states_rejected": str(ctl.motors_rejected), "cmd_vel_rejected": str(ctl.cmd_rejected),
+                  "held_ticks": str(ctl.held_ticks), "target_m_s": f"{ctl.target_m_s:.4f}",
+                  "kp": f"{self.cfg['kp']:g}", "ki": f"{self.cfg['ki']:g}",
+                  "voltage_limit": f"{self.cfg['voltage_limit']:g}"}
         diag = DiagnosticArray()
         diag.header.stamp = self.get_clock().now().to_msg()
         diag.status.append(DiagnosticStatus(level=level, name="controller", hardware_id="controller",

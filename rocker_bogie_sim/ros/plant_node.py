@@ -37,7 +37,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.time import Time  # noqa: E402
 from rocker_bogie_msgs.msg import ContactForces, MotorStates, PlantStatus, WheelContact, WheelVoltages  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 try:  # tf2_msgs is not on PyPI: /tf is published on ROS installs that have it
@@ -53,6 +53,7 @@ from ..hal import (  # noqa: E402
     outputs,
 )
 from ..hal.checks import SIM_TIME_REFUSED, change_problem, startup_problem  # noqa: E402
+from ..hal.imu import ImuModel, ros_imu_fields  # noqa: E402
 from ..hal.plant_core import PlantConfigError, PlantCore, start_backend  # noqa: E402
 from ..physics.params import (  # noqa: E402
     WHEEL_ORDER,
@@ -100,6 +101,9 @@ class PlantNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", qos) \
             if self.simulated and c["real_time_factor"] != 1.0 else None
         self.pub_tf = self.create_publisher(TFMessage, "/tf", qos) if TFMessage is not None else None
+        # The simulated IMU (sim backend only: a rover's own IMU driver publishes it otherwise).
+        self.imu = ImuModel.from_parameters(self.params.gravity_m_s2, c) if self.simulated else None
+        self.pub_imu = self.create_publisher(Imu, "imu", qos) if self.simulated else None
         # Best effort: it matches best-effort and reliable publishers alike (a reliable one would not match
         # the former); the last command_queue_depth commands are kept.
         self.create_subscription(WheelVoltages, "wheel_voltages", self._on_command,
@@ -164,6 +168,8 @@ class PlantNode(Node):
         self.pub_joints.publish(js)
         if out.odometry is not None:
             self._publish_odometry(stamp, out.odometry)
+            if self.imu is not None:
+                self._publish_imu(stamp, out.odometry)
         if (c := out.contacts) is not None:
             cf = ContactForces(estimated=c.estimated)
             cf.header.stamp, cf.header.frame_id = stamp, "odom"
@@ -197,6 +203,19 @@ class PlantNode(Node):
             tf.transform.translation.x, tf.transform.translation.z = o.x_m, o.z_m
             tf.transform.rotation = od.pose.pose.orientation
             self.pub_tf.publish(TFMessage(transforms=[tf]))
+
+    def _publish_imu(self, stamp: Any, o: outputs.Odometry) -> None:
+        assert self.imu is not None and self.pub_imu is not None
+        c, sn = math.cos(o.pitch_rad), math.sin(o.pitch_rad)
+        v_world = (c * o.v_forward_m_s - sn * o.v_up_m_s, sn * o.v_forward_m_s + c * o.v_up_m_s)
+        q, rate_y, accel = ros_imu_fields(self.imu.read(self.core.stamp_time(), o.pitch_rad, o.pitch_rate_rad_s,
+                                                        v_world))
+        msg = Imu()
+        msg.header.stamp, msg.header.frame_id = stamp, "base_link"
+        msg.orientation = Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
+        msg.angular_velocity.y = rate_y
+        msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = accel
+        self.pub_imu.publish(msg)
 
     def _publish_diagnostics(self, stamp: Any, rtf: float) -> None:
         level, message, values = self.core.diagnostics(rtf)

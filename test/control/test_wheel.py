@@ -8,7 +8,10 @@ import sys
 
 import pytest
 
-from rocker_bogie_sim.control.wheel import MAX_DT_PERIODS, SpeedController, WheelPI, twist_problem, wheel_speeds
+from rocker_bogie_sim.control.laws import SpeedLaw
+from rocker_bogie_sim.control.node_logic import LawController
+from rocker_bogie_sim.control.wheel import MAX_DT_PERIODS, WheelPI, twist_problem, wheel_speeds
+from rocker_bogie_sim.physics.params import load_params
 
 from ..conftest import REPO
 
@@ -19,12 +22,14 @@ KFF = 0.02341 * 246.0
 NAN, INF = math.nan, math.inf
 
 
-def controller(kp: float = 2.0, ki: float = 20.0) -> SpeedController:
-    return SpeedController(kp, ki, KFF, 12.0, 0.1, 3, PERIOD_S, cmd_timeout_s=0.5, measurement_timeout_s=0.5)
+def controller(kp: float = 2.0, ki: float = 20.0) -> LawController:
+    """The controller node's logic in its default mode, ``speed``."""
+    law = SpeedLaw(load_params(), voltage_limit_v=12.0, kp=kp, ki=ki)
+    return LawController(law, PERIOD_S, cmd_timeout_s=0.5, joint_states_timeout_s=0.5, imu_timeout_s=0.5)
 
 
-def measure(c: SpeedController, speeds: list[float], t_s: float) -> str | None:
-    return c.measure(NAMES, [0.0, 0.0, *speeds], JOINTS, t_s)
+def measure(c: LawController, speeds: list[float], t_s: float) -> str | None:
+    return c.joints(NAMES, [0.0, 0.0, NAN, NAN, NAN], [0.0, 0.0, *speeds], t_s)
 
 
 def test_the_module_loads_no_rclpy():
@@ -59,10 +64,10 @@ def test_a_rejected_measurement_overrides_a_running_command_until_a_valid_one():
     assert c.command((0.16, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0) is None
     measure(c, [0.0, 0.0, 0.0], 0.0)
     assert all(v > 0.0 for v in c.tick(0.0) or [])
-    integral = [loop.integral for loop in c.loops]
+    integral = [loop.integral for loop in c.law.loops]
     measure(c, [NAN, 0.0, 0.0], 0.001)
     assert c.tick(0.01) == [0.0, 0.0, 0.0]
-    assert [loop.integral for loop in c.loops] == integral  # frozen while held
+    assert [loop.integral for loop in c.law.loops] == integral  # frozen while held
     measure(c, [0.0, 0.0, 0.0], 0.015)
     volts = c.tick(0.02)
     assert volts is not None and all(v > 0.0 for v in volts)
@@ -120,19 +125,19 @@ def test_a_pause_integrates_at_most_max_dt_periods():
     c.command((0.16, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
     measure(c, [1.0, 1.0, 1.0], 0.0)
     c.tick(0.0)
-    before = c.loops[0].integral
+    before = c.law.loops[0].integral
     volts = c.tick(100.0)  # 100 s later
     error = 0.16 / 0.1 - 1.0
-    assert c.loops[0].integral - before == pytest.approx(error * MAX_DT_PERIODS * PERIOD_S)
-    assert volts is not None and volts[0] == pytest.approx(KFF * 1.6 + ki * c.loops[0].integral)
+    assert c.law.loops[0].integral - before == pytest.approx(error * MAX_DT_PERIODS * PERIOD_S)
+    assert volts is not None and volts[0] == pytest.approx(KFF * 1.6 + ki * c.law.loops[0].integral)
     assert c.holding() is None  # neither the command nor the measurement timed out over the pause
     # A tick on time integrates the time since the previous one.
-    before = c.loops[0].integral
+    before = c.law.loops[0].integral
     c.tick(100.0 + 0.5 * PERIOD_S)
-    assert c.loops[0].integral - before == pytest.approx(error * 0.5 * PERIOD_S)
-    before = c.loops[0].integral
+    assert c.law.loops[0].integral - before == pytest.approx(error * 0.5 * PERIOD_S)
+    before = c.law.loops[0].integral
     c.tick(99.0)  # a clock that went back integrates nothing
-    assert c.loops[0].integral == before
+    assert c.law.loops[0].integral == before
 
 
 def test_a_stopped_process_resumes_where_it_stopped():

@@ -84,6 +84,8 @@ CONTROLLER = [
     ("cmd_timeout_s:=inf", "parameter 'cmd_timeout_s' = inf must be a finite number >= 0"),
     ("joint_states_timeout_s:=0.0", "parameter 'joint_states_timeout_s' = 0.0 must be a finite number > 0"),
     ("stamped:=maybe", "parameter 'stamped'"),
+    ("mode:=fast", "parameter 'mode' = 'fast' is unknown: use one of open, speed, coordinated, traction, climb"),
+    ("imu_timeout_s:=-1.0", "parameter 'imu_timeout_s' = -1.0 must be a finite number > 0"),
 ]
 TELEOP = [
     ("speed:=nan", "parameter 'speed' = nan must be a number in [0, 10]"),
