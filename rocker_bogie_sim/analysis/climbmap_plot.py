@@ -14,8 +14,10 @@ COLOURS = ("#4daf4a", "#e41a1c", "#377eb8", "#984ea3", "#ff7f00", "#bdbdbd", "#0
 LIMIT_STYLE = {"front": ("#e41a1c", "-"), "middle": ("#377eb8", "--"), "rear": ("#984ea3", ":")}
 
 
-def save_climb_map(cmap: ClimbMap, path: Path) -> Path:
-    """A heatmap of the outcomes with each wheel's quasi-static limit mu*(H) as a line."""
+def save_climb_map(cmap: ClimbMap, path: Path, drive: str | None = None) -> Path:
+    """A heatmap of the outcomes with each wheel's quasi-static limit mu*(H) as a line.
+
+    ``drive``: what drove the rover, for the title (default: the map's constant voltage)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -53,7 +55,8 @@ def save_climb_map(cmap: ClimbMap, path: Path) -> Path:
     ax.set_xlabel("ground friction coefficient mu")
     what = "step height" if cmap.kind == "step" else f"ditch depth (width {cmap.width_m:g} m)"
     ax.set_ylabel(f"{what} (cm)")
-    ax.set_title(f"{cmap.kind} at {cmap.voltage_v:g} V: the outcome of each run\nlines: the friction each wheel "
+    head = f"{cmap.kind} at {cmap.voltage_v:g} V" if drive is None else f"{cmap.kind}, {drive}"
+    ax.set_title(f"{head}: the outcome of each run\nlines: the friction each wheel "
                  "needs to climb a step of that height quasi-statically", fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

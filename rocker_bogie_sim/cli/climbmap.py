@@ -35,6 +35,14 @@ def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None
     cm.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
                     help="processes (default: the number of cores)")
     cm.add_argument("--out", metavar="DIR", default="out/climbmap", help="output folder (default: out/climbmap)")
+    cm.add_argument("--control", metavar="LAWS",
+                    help="comma-separated control laws (open, speed, coordinated, traction, climb) as an axis: "
+                         "one closed-loop map per law at --speed, instead of the constant --voltage "
+                         "(climbmap_<law>.csv and .png)")
+    cm.add_argument("--speed", type=finite, default=0.16, metavar="M_S", help="--control: commanded speed (m/s)")
+    cm.add_argument("--voltage-limit", type=finite, default=24.0, metavar="V",
+                    help="--control: the laws' output clamp (V; default 24)")
+    cm.add_argument("--oracle", action="store_true", help="--control: the plant's true contact angles to the laws")
     cm.set_defaults(func=cmd_climbmap)
 
 
@@ -49,6 +57,13 @@ def cmd_climbmap(args: argparse.Namespace) -> int:
     frictions = parse_range(args.frictions, "--frictions", 0.0, 5.0)
     if not 1 <= args.workers <= 256:
         raise RockerBogieError(f"--workers {args.workers} is out of range: use 1 ... 256")
+    if args.control is not None:
+        if args.voltage is not None:
+            raise RockerBogieError("--voltage is the constant-voltage map: with --control give --speed "
+                                   "(and --voltage-limit)")
+        return _law_maps(args, params, heights, frictions, out)
+    if args.oracle:
+        raise RockerBogieError("--oracle needs --control LAWS")
     voltage = params.motor.nominal_voltage_v if args.voltage is None else args.voltage
     out.mkdir(parents=True, exist_ok=True)
     bar = tqdm(total=len(heights) * (len(frictions) + 3), desc=f"climb map ({args.terrain})", unit="run",
@@ -62,13 +77,7 @@ def cmd_climbmap(args: argparse.Namespace) -> int:
                          workers=args.workers, progress=progress)
     finally:
         bar.close()
-    with (out / "climbmap.csv").open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(CSV_COLUMNS)
-        for c in cmap.cells:
-            w.writerow([f"{c.height_m:.6g}", f"{c.friction:.6g}", c.outcome, c.wheel or "",
-                        "" if c.stall_time_s is None else f"{c.stall_time_s:.3f}", f"{c.final_x_rear_m:.4f}",
-                        f"{c.distance_m:.4f}", c.error])
+    _write_csv(cmap, out / "climbmap.csv")
     counts = {o: sum(c.outcome == o for c in cmap.cells) for o in ("crossed", "stalled", "unfinished", "error")}
     summary = {"terrain": cmap.kind, "voltage_v": cmap.voltage_v, "width_m": cmap.width_m,
                "heights_m": list(cmap.heights_m), "frictions": list(cmap.frictions),
@@ -81,4 +90,52 @@ def cmd_climbmap(args: argparse.Namespace) -> int:
     print(f"climb map ({cmap.kind}, {voltage:g} V): {len(cmap.cells)} runs: " +
           ", ".join(f"{n} {k}" for k, n in counts.items()))
     print(f"wrote {out}/climbmap.csv, climbmap.json, climbmap.png")
+    return 0
+
+
+def _write_csv(cmap: Any, path: Path) -> None:
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for c in cmap.cells:
+            w.writerow([f"{c.height_m:.6g}", f"{c.friction:.6g}", c.outcome, c.wheel or "",
+                        "" if c.stall_time_s is None else f"{c.stall_time_s:.3f}", f"{c.final_x_rear_m:.4f}",
+                        f"{c.distance_m:.4f}", c.error])
+
+
+def _law_maps(args: argparse.Namespace, params: Any, heights: list[float], frictions: list[float], out: Path) -> int:
+    """``--control``: a closed-loop map per law."""
+    from tqdm import tqdm
+
+    from ..analysis.climbmap_plot import save_climb_map
+    from ..control.climbmap import largest_crossed_m, law_climb_maps
+
+    laws = [name.strip() for name in args.control.split(",") if name.strip()]
+    if not laws:
+        raise RockerBogieError("--control: name at least one law (open, speed, coordinated, traction, climb)")
+    if len(set(laws)) != len(laws):
+        raise RockerBogieError(f"--control '{args.control}': a law repeats")
+    out.mkdir(parents=True, exist_ok=True)
+    bar = tqdm(total=len(laws) * len(heights) * len(frictions) + 3 * len(heights), desc=f"climb maps ({args.terrain})",
+               unit="run", file=sys.stderr, disable=None)
+    try:
+        maps = law_climb_maps(params, args.terrain, heights, frictions, laws, args.speed, args.voltage_limit,
+                              width_m=args.width, workers=args.workers, oracle=args.oracle,
+                              progress=lambda done, total: bar.update(done - bar.n))
+    finally:
+        bar.close()
+    summary: dict[str, Any] = {"terrain": args.terrain, "speed_m_s": args.speed, "voltage_limit_v": args.voltage_limit,
+                               "oracle": args.oracle, "width_m": args.width, "heights_m": heights,
+                               "frictions": frictions, "laws": {}}
+    for law, cmap in maps.items():
+        _write_csv(cmap, out / f"climbmap_{law}.csv")
+        save_climb_map(cmap, out / f"climbmap_{law}.png",
+                       drive=f"'{law}' at {args.speed:g} m/s (limit {args.voltage_limit:g} V)")
+        counts = {o: sum(c.outcome == o for c in cmap.cells) for o in ("crossed", "stalled", "unfinished", "error")}
+        summary["laws"][law] = {"counts": counts,
+                                "largest_crossed_m": {f"{mu:g}": largest_crossed_m(cmap, mu) for mu in frictions}}
+        print(f"{law}: {len(cmap.cells)} runs: " + ", ".join(f"{n} {k}" for k, n in counts.items()))
+    summary["quasi_static_limits"] = {k: list(v) for k, v in next(iter(maps.values())).limits.items()}
+    (out / "climbmap.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"wrote {out}/climbmap.json, " + ", ".join(f"climbmap_{law}.csv/.png" for law in laws))
     return 0

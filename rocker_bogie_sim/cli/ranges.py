@@ -66,6 +66,8 @@ RANGES: dict[str, dict[str, Range]] = {
         "--voltage": Range(-48.0, 48.0, unit="V", symbol="V"),
         "--width": Range(0.0, 20.0, lo_open=True, unit="m", symbol="M"),  # the ditch's range (terrain.py)
         "--workers": Range(1, 256, integer=True, symbol="N"),
+        "--speed": Range(0.0, 2.0, lo_open=True, unit="m/s", symbol="M_S"),
+        "--voltage-limit": Range(0.0, 48.0, lo_open=True, unit="V", symbol="V"),
     },
     "bench": {
         "--stepper-seconds": Range(0.01, 600.0, unit="s", symbol="S"),  # ten 1 ms steps at least

@@ -50,3 +50,14 @@ def test_estimate_within_one_degree_in_steady_state_after_driving_onto_a_slope()
     report = estimator_error_deg(res)
     assert set(report) == {"front", "middle", "rear"}
     assert all(r["max_deg"] >= r["rms_deg"] >= 0.0 for r in report.values())
+
+
+def test_a_climb_map_cell_of_open_stalls_where_climb_crosses():
+    """0.12 m step at mu 0.6: open (9.5 V) stalls with its rear wheel at the face; climb backs off and
+    crosses (the benchmark's map has the whole picture)."""
+    from rocker_bogie_sim.control.climbmap import run_law_cell
+
+    open_cell = run_law_cell(P, "step", 0.12, 0.6, "open", 0.16, 24.0)
+    climb_cell = run_law_cell(P, "step", 0.12, 0.6, "climb", 0.16, 24.0)
+    assert open_cell.outcome == "stalled" and open_cell.wheel == "rear"
+    assert climb_cell.outcome == "crossed"

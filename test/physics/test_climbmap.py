@@ -140,3 +140,30 @@ def test_climbmap_refuses_bad_options(tmp_path):
 def test_closed_form_speed_is_positive_at_the_slow_voltage():
     load = PARAMS.ground.rolling_resistance * PARAMS.wheel_radius_m * PARAMS.weight_n / 3
     assert wheel_speed_closed_form(PARAMS, SLOW_V, load) * PARAMS.wheel_radius_m > 0.05
+
+
+def test_climbmap_with_control_laws_writes_one_map_per_law(tmp_path):
+    out = tmp_path / "laws"
+    proc = subprocess.run([sys.executable, "-m", "rocker_bogie_sim.cli", "climbmap", "--control", "open,traction",
+                           "--heights", "0.04", "--frictions", "0.6", "--workers", "2", "--out", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "climbmap.json").read_text())
+    assert set(summary["laws"]) == {"open", "traction"} and summary["speed_m_s"] == 0.16
+    for law in ("open", "traction"):
+        with (out / f"climbmap_{law}.csv").open() as fh:
+            rows = list(csv.DictReader(fh))
+        assert [(r["height_m"], r["friction"], r["outcome"]) for r in rows] == [("0.04", "0.6", "crossed")]
+        assert summary["laws"][law]["largest_crossed_m"] == {"0.6": 0.04}
+        assert (out / f"climbmap_{law}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_climbmap_control_refuses_bad_laws(tmp_path):
+    for args, match in ((["--control", "open,fly"], "--control 'fly' is unknown"),
+                        (["--control", "open,open"], "a law repeats"),
+                        (["--control", "open", "--voltage", "9"], "--voltage is the constant-voltage map"),
+                        (["--oracle"], "--oracle needs --control")):
+        proc = subprocess.run([sys.executable, "-m", "rocker_bogie_sim.cli", "climbmap", *args, "--out",
+                               str(tmp_path / "x")], capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert match in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
