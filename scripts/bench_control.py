@@ -131,7 +131,7 @@ def wheel_speed_estimator_error(p: RoverParams, terrain: Terrain, duration: floa
         v_prev = v
         a = est.update(from_snapshot(s, SPEED, acc, p.gravity_m_s2))
         touching = np.array(s.normal_force) > 1.0
-        e = np.degrees(np.abs(a - np.array(s.contact_angle)))
+        e = np.degrees(np.abs(np.angle(np.exp(1j * (a - np.array(s.contact_angle))))))  # wrapped to 180 deg
         errs.append(np.where(touching, e, np.nan))
         plant.advance_to((k + 1) * 0.01, 10 ** 7)
     arr = np.array(errs)

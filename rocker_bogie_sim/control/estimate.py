@@ -11,9 +11,10 @@ estimators of that velocity are here:
   measured rates: ``v_C = v_G - rho_dot perp(G - C)``, ``v_B = v_C + rho_dot perp(K - C) +
   psi_dot perp(B - K)``, and A like B (``rho = pitch``, the planar differential; ``psi = pitch +
   beta``; ``perp(x, y) = (-y, x)``). Wheel slip does not enter the direction. A wheel centre
-  slower than ``min_speed_m_s`` keeps its last angle (a standing rover shows none); a wheel
-  turning backwards moves against its tangent, and a direction more than 100 degrees from the last
-  estimate (a bounce) is ignored. It starts
+  slower than ``min_speed_m_s``, or than 30 % of its rim speed (a spinning wheel), keeps its last
+  angle (a standing or stalled rover shows none); a rover rolling backwards moves against the
+  tangents, and a direction more than 100 degrees from the last estimate (a bounce) is ignored unless it
+  lasts 0.1 s. It starts
   from the chord under each link (B -> A for the front and middle wheels, C -> B for the rear),
   exact on flat ground and on a uniform slope.
 * :class:`WheelSpeedEstimator`: Iagnemma & Dubowsky's kinematic equations with the wheel speeds
@@ -112,9 +113,14 @@ ODOMETRY_GAIN_PER_S = 0.05
 """How fast the IMU velocity's magnitude is pulled towards the wheel odometry's speed (1/s)."""
 MIN_SPEED_M_S = 0.01
 """A wheel centre slower than this keeps its last contact angle (m/s)."""
+MIN_ROLLING_FRACTION = 0.3
+"""A wheel centre slower than this fraction of its rim speed r |omega| keeps its last angle: the wheel
+spins (a stalled rover's centres only shake, and their direction says nothing about the ground)."""
 MAX_TURN_COS = math.cos(math.radians(100.0))
 """A direction more than 100 degrees from the last estimate is a bounce (the centre moving back), not
 ground: the estimate holds (a step's face turns the front wheel's angle by 90 degrees at most)."""
+BOUNCE_READINGS = 10
+"""... unless the turned direction lasts this many readings in a row (0.1 s at 100 Hz): then it is taken."""
 
 
 class ContactAngleEstimator:
@@ -132,11 +138,13 @@ class ContactAngleEstimator:
         self.velocity_m_s = np.zeros(2)
         """The CoM's estimated world velocity (m/s)."""
         self._t_s: float | None = None
+        self._turned = [0, 0, 0]
 
     def reset(self) -> None:
         self.angles_rad = None
         self.velocity_m_s = np.zeros(2)
         self._t_s = None
+        self._turned = [0, 0, 0]
 
     def update(self, m: Measurements) -> np.ndarray:
         """The contact angles (rad) after these readings (the time step from ``m.t_s``)."""
@@ -162,12 +170,15 @@ class ContactAngleEstimator:
         centres = (v_k + psi_dot * _perp(pts["A"] - pts["K"]), v_k + psi_dot * _perp(pts["B"] - pts["K"]), v_c)
         a = self.angles_rad.copy()
         omega = m.absolute_wheel_rad_s()
+        sign = -1.0 if sum(omega) < 0.0 else 1.0  # the rover rolling backwards moves against the tangents
         for j, vj in enumerate(centres):
-            if float(np.hypot(*vj)) > self.min_speed:
-                # A wheel rolling backwards moves against its tangent t(alpha).
-                sign = -1.0 if omega[j] < 0.0 else 1.0
+            speed_j = float(np.hypot(*vj))
+            if speed_j > max(self.min_speed, MIN_ROLLING_FRACTION * p.wheel_radius_m * abs(omega[j])):
                 ang = math.atan2(sign * float(vj[1]), sign * float(vj[0]))
-                if math.cos(ang - a[j]) > MAX_TURN_COS:  # else a bounce: the centre moves back, the ground stays
+                if math.cos(ang - a[j]) > MAX_TURN_COS or self._turned[j] >= BOUNCE_READINGS:
                     a[j] = ang
+                    self._turned[j] = 0
+                else:  # a bounce (the centre moves back, the ground stays) unless it lasts
+                    self._turned[j] += 1
         self.angles_rad = a
         return a.copy()
