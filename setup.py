@@ -19,6 +19,7 @@ setup(
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/config/terrains", glob("config/terrains/*.csv")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+        (f"share/{PACKAGE}/urdf", glob("urdf/*.urdf")),
         (f"share/{PACKAGE}/config/can", glob("config/can/*.dbc")),
         # ros2 run looks in <prefix>/lib/<package>/; pip ignores setup.cfg's
         # install_scripts, so the executables are installed there explicitly.

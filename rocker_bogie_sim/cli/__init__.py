@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from ..errors import RockerBogieError
 from .common import PROG, OneLineParser, config_parent, finite
 
-GROUPS = ("statics", "sim", "climbmap", "can", "bag", "cache")
+GROUPS = ("statics", "sim", "climbmap", "can", "bag", "cache", "urdf")
 """The command groups, in the order their commands are listed: each module's ``add_commands``."""
 
 
@@ -23,7 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     config = config_parent()
     from ..hal.can_cli import add_command as add_can_emulator
-    from . import bag, cache, climbmap, sim, statics
+    from . import bag, cache, climbmap, sim, statics, urdf
 
     statics.add_commands(sub, finite, config)
     sim.add_commands(sub, finite, config)
@@ -31,6 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_can_emulator(sub)
     bag.add_commands(sub, config)
     cache.add_commands(sub)
+    urdf.add_commands(sub, config)
     from .ranges import document
 
     document(sub)
