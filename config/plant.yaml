@@ -6,6 +6,7 @@ plant:
     publish_rate_hz: 100.0
     command_timeout_s: 0.5
     voltage_limit: 12.0
+    publish_link_tf: true         # false when robot_state_publisher publishes the links (launch/rover.launch.py)
     # sim backend only
     terrain: "flat"
     x_rear_m: 0.0

@@ -101,6 +101,8 @@ PLANT = _table(
            fixed_while_running=True),
     Option("command_queue_depth", 1, "wheel_voltages subscription depth (best effort, keep last)", "", 1, 10000,
            read_only=True),
+    Option("publish_link_tf", True, "publish the links on /tf and /tf_static and the URDF on robot_description "
+                                    "(false: robot_state_publisher does; odom -> base_link always)", read_only=True),
     # Hardware backends only (passed to them as options without the "can." prefix).
     *(Option(CAN_PREFIX + o.name, o.default, o.description, o.unit, o.lo, o.hi, o.read_only) for o in CAN.values()),
 )

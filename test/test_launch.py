@@ -26,9 +26,26 @@ def test_launch_nodes_are_installed_executables():
     for call in calls:
         exe = _kw(call, "executable")
         assert isinstance(exe, ast.Constant)
-        assert (REPO / "scripts" / "lib" / exe.value).is_file(), f"no executable {exe.value}"
         pkg = _kw(call, "package")
-        assert isinstance(pkg, ast.Constant) and pkg.value == "rocker_bogie_sim"
+        assert isinstance(pkg, ast.Constant)
+        if pkg.value == "robot_state_publisher":
+            assert exe.value == "robot_state_publisher"
+            continue
+        assert pkg.value == "rocker_bogie_sim"
+        assert (REPO / "scripts" / "lib" / exe.value).is_file(), f"no executable {exe.value}"
+
+
+def test_robot_state_publisher_gets_the_shipped_urdf_and_the_plant_leaves_the_links_to_it():
+    calls = _node_calls()
+    rsp = [c for c in calls if getattr(_kw(c, "package"), "value", "") == "robot_state_publisher"]
+    assert len(rsp) == 1
+    params = [d for d in ast.walk(_kw(rsp[0], "parameters")) if isinstance(d, ast.Dict)]
+    assert [k.value for d in params for k in d.keys if isinstance(k, ast.Constant)] == ["robot_description"]
+    assert '"urdf" / "rover.urdf"' in LAUNCH.read_text()
+    plant = next(c for c in calls if getattr(_kw(c, "executable"), "value", "") == "plant")
+    overrides = {k.value: v for d in ast.walk(_kw(plant, "parameters")) if isinstance(d, ast.Dict)
+                 for k, v in zip(d.keys, d.values, strict=True) if isinstance(k, ast.Constant)}
+    assert isinstance(overrides["publish_link_tf"], ast.Constant) and overrides["publish_link_tf"].value is False
 
 
 def test_launch_parameters_are_declared_by_the_plant():

@@ -145,16 +145,21 @@ class Robot:
     def joint_transforms(self, positions: Mapping[str, float]) -> list[Transform]:
         """Every movable joint's child in its parent, at ``positions`` (rad) of the reported joints.
 
-        Mimic joints follow their joint; a joint whose value (or whose mimicked joint's) is not in
-        ``positions`` is left out.
+        Mimic joints follow their joint. A joint whose value (or whose mimicked joint's) is not in
+        ``positions`` is left out, and so is every joint below it: what is published is one tree.
         """
         out = []
-        for j in self.joints:
+        reached = {self.root}
+        for j in self.joints:  # parents come before their children
+            if j.parent not in reached:
+                continue
             if j.kind == "fixed":
+                reached.add(j.child)
                 continue
             source, factor = j.mimic if j.mimic is not None else (j.name, 1.0)
             if source in positions:
                 out.append(_transform(j, factor * positions[source]))
+                reached.add(j.child)
         return out
 
     def to_urdf(self, header: str = "") -> str:

@@ -40,12 +40,6 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-try:  # tf2_msgs is not on PyPI: /tf is published on ROS installs that have it
-    from geometry_msgs.msg import TransformStamped
-    from tf2_msgs.msg import TFMessage
-except ImportError:  # pragma: no cover - depends on the install
-    TFMessage = None
-
 from .. import params_schema as schema  # noqa: E402
 from ..hal import (  # noqa: E402
     Backend,
@@ -54,12 +48,15 @@ from ..hal import (  # noqa: E402
 )
 from ..hal.checks import SIM_TIME_REFUSED, change_problem, startup_problem  # noqa: E402
 from ..hal.plant_core import PlantConfigError, PlantCore, start_backend  # noqa: E402
+from ..hal.tf import Scene  # noqa: E402
 from ..physics.params import (  # noqa: E402
     WHEEL_ORDER,
     RoverParams,
     load_params,
 )
+from ..physics.terrain import Terrain  # noqa: E402
 from .parameters import declare_all, descriptor, usage  # noqa: E402
+from .scene import ScenePublisher  # noqa: E402
 from .spin import run_node  # noqa: E402
 
 LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
@@ -99,7 +96,6 @@ class PlantNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         self.pub_clock = self.create_publisher(Clock, "/clock", qos) \
             if self.simulated and c["real_time_factor"] != 1.0 else None
-        self.pub_tf = self.create_publisher(TFMessage, "/tf", qos) if TFMessage is not None else None
         # Best effort: it matches best-effort and reliable publishers alike (a reliable one would not match
         # the former); the last command_queue_depth commands are kept.
         self.create_subscription(WheelVoltages, "wheel_voltages", self._on_command,
@@ -107,6 +103,9 @@ class PlantNode(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
         self._stamp0 = self.get_clock().now().nanoseconds * 1e-9
+        terrain = getattr(self.backend, "terrain", None)
+        self.scene = ScenePublisher(self, Scene(self.params), qos, bool(c["publish_link_tf"]),
+                                    terrain if isinstance(terrain, Terrain) else None, c["x_rear_m"], self._stamp())
         self._timer = self.create_timer(1.0 / c["publish_rate_hz"], self._tick)
         log.info(self.core.startup_line())
 
@@ -164,6 +163,7 @@ class PlantNode(Node):
         self.pub_joints.publish(js)
         if out.odometry is not None:
             self._publish_odometry(stamp, out.odometry)
+        self.scene.publish(stamp, out, now)
         if (c := out.contacts) is not None:
             cf = ContactForces(estimated=c.estimated)
             cf.header.stamp, cf.header.frame_id = stamp, "odom"
@@ -192,11 +192,6 @@ class PlantNode(Node):
         od.twist.twist.angular.y = -o.pitch_rate_rad_s
         od.pose.covariance, od.twist.covariance = list(o.pose_covariance), list(o.twist_covariance)
         self.pub_odom.publish(od)
-        if self.pub_tf is not None:
-            tf = TransformStamped(header=od.header, child_frame_id="base_link")
-            tf.transform.translation.x, tf.transform.translation.z = o.x_m, o.z_m
-            tf.transform.rotation = od.pose.pose.orientation
-            self.pub_tf.publish(TFMessage(transforms=[tf]))
 
     def _publish_diagnostics(self, stamp: Any, rtf: float) -> None:
         level, message, values = self.core.diagnostics(rtf)

@@ -1,0 +1,113 @@
+"""The plant's viewer topics: robot_description, /tf, /tf_static, terrain_markers, contact_markers.
+
+What they carry is decided in ``hal/tf.py`` (no ROS); here are the publishers and the messages.
+Latched (transient local, depth 1, as robot_state_publisher and tf2's static broadcaster do):
+``robot_description``, ``/tf_static``, ``terrain_markers``. With ``publish_link_tf`` false the
+plant publishes only ``odom`` -> ``base_link`` on /tf: robot_state_publisher publishes the rest and
+the URDF.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from geometry_msgs.msg import Point, TransformStamped
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import ColorRGBA, String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ..hal.outputs import PlantOutputs
+from ..hal.tf import CONTACT_MARKER_PERIOD_S, ODOM_FRAME, Scene, terrain_profile, terrain_triangles
+from ..physics.params import WHEEL_ORDER
+from ..physics.terrain import Terrain
+from ..physics.urdf import WHEEL_Y_M, Transform
+
+try:  # built into the venv by scripts/setup.sh where no tf2_msgs is installed
+    from tf2_msgs.msg import TFMessage
+except ImportError:  # pragma: no cover - depends on the install
+    TFMessage = None
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+COLORS = {"normal": (0.1, 0.4, 1.0, 1.0), "traction": (1.0, 0.2, 0.1, 1.0), "ground": (0.55, 0.5, 0.42, 0.8),
+          "line": (0.2, 0.18, 0.15, 1.0)}
+
+
+def _color(name: str) -> ColorRGBA:
+    r, g, b, a = COLORS[name]
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+def transform_msg(t: Transform, stamp: Any) -> Any:
+    msg = TransformStamped(child_frame_id=t.child)
+    msg.header.stamp, msg.header.frame_id = stamp, t.parent
+    tr, q = msg.transform.translation, msg.transform.rotation
+    tr.x, tr.y, tr.z = t.translation
+    q.x, q.y, q.z, q.w = t.rotation
+    return msg
+
+
+def _point(p: tuple[float, float, float]) -> Point:
+    return Point(x=p[0], y=p[1], z=p[2])
+
+
+class ScenePublisher:
+    """Publishers of one plant node; :meth:`publish` on every tick with the tick's stamp and outputs."""
+
+    def __init__(self, node: Node, scene: Scene, qos: QoSProfile, link_tf: bool, terrain: Terrain | None,
+                 x_start_m: float, stamp: Any) -> None:
+        self.scene, self.link_tf = scene, link_tf
+        self.pub_tf = node.create_publisher(TFMessage, "/tf", qos) if TFMessage is not None else None
+        self.pub_contacts = node.create_publisher(MarkerArray, "contact_markers", qos)
+        self._next_markers_s = -1.0
+        if link_tf:
+            node.create_publisher(String, "robot_description", LATCHED).publish(String(data=scene.urdf))
+            if TFMessage is not None:
+                static = [transform_msg(t, stamp) for t in scene.static_transforms()]
+                node.create_publisher(TFMessage, "/tf_static", LATCHED).publish(TFMessage(transforms=static))
+        if terrain is not None:
+            node.create_publisher(MarkerArray, "terrain_markers", LATCHED).publish(
+                self._terrain(terrain, x_start_m, stamp))
+
+    def publish(self, stamp: Any, out: PlantOutputs, now_s: float) -> None:
+        if self.pub_tf is not None:
+            tfs = [transform_msg(t, stamp) for t in self.scene.transforms(out, self.link_tf)]
+            if tfs:
+                self.pub_tf.publish(TFMessage(transforms=tfs))
+        if now_s >= self._next_markers_s:
+            self._next_markers_s = max(self._next_markers_s + CONTACT_MARKER_PERIOD_S, now_s)
+            self.pub_contacts.publish(self._contacts(out, stamp))
+
+    def _contacts(self, out: PlantOutputs, stamp: Any) -> MarkerArray:
+        arrows = {(a.wheel, a.kind): a for a in self.scene.contact_arrows(out)}
+        markers = []
+        for k, wheel in enumerate(WHEEL_ORDER):
+            for kind in ("normal", "traction"):
+                m = Marker(ns=f"contact_{kind}", id=k, type=Marker.ARROW)
+                m.header.stamp, m.header.frame_id = stamp, ODOM_FRAME
+                arrow = arrows.get((wheel, kind))
+                if arrow is None:  # not in contact, or not known: the arrow goes
+                    m.action = Marker.DELETE
+                else:
+                    m.action = Marker.ADD
+                    m.points = [_point(arrow.start), _point(arrow.end)]
+                    m.scale.x, m.scale.y, m.scale.z = 0.012, 0.025, 0.03  # shaft and head diameter, head length
+                    m.color = _color(kind)
+                    m.pose.orientation.w = 1.0
+                markers.append(m)
+        return MarkerArray(markers=markers)
+
+    def _terrain(self, terrain: Terrain, x_start_m: float, stamp: Any) -> MarkerArray:
+        profile = terrain_profile(terrain, x_start_m)
+        surface = Marker(ns="terrain", id=0, type=Marker.TRIANGLE_LIST, action=Marker.ADD)
+        surface.points = [_point(p) for p in terrain_triangles(profile)]
+        surface.scale.x = surface.scale.y = surface.scale.z = 1.0
+        surface.color = _color("ground")
+        line = Marker(ns="terrain", id=1, type=Marker.LINE_STRIP, action=Marker.ADD)
+        line.points = [_point((x, WHEEL_Y_M, z)) for x, z in profile]
+        line.scale.x = 0.01
+        line.color = _color("line")
+        for m in (surface, line):
+            m.header.stamp, m.header.frame_id = stamp, ODOM_FRAME
+            m.pose.orientation.w = 1.0
+        return MarkerArray(markers=[surface, line])
