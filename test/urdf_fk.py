@@ -7,6 +7,7 @@ parsed file's, composed with numpy.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from urdf_parser_py.urdf import URDF
@@ -67,3 +68,45 @@ def link_poses(robot: URDF, positions: Mapping[str, float], root_pose: np.ndarra
     for link in robot.links:
         pose(link.name)
     return poses
+
+
+def _key(header: dict) -> tuple[int, int]:
+    return header["stamp"]["sec"], header["stamp"]["nanosec"]
+
+
+def _pose(t: dict) -> np.ndarray:
+    tr, q = t["transform"]["translation"], t["transform"]["rotation"]
+    return homogeneous(quaternion_matrix((q["x"], q["y"], q["z"], q["w"])), [tr["x"], tr["y"], tr["z"]])
+
+
+def bag_wheel_errors(topics: dict[str, list[tuple[int, Any]]], wheel_centres: Any, every: int = 1) -> list[float]:
+    """For every ``every``-th joint_states of a bag read by the independent reader: the distance (m)
+    between each wheel centre of the recorded URDF's forward kinematics, rooted at the recorded
+    odom -> base_link transform, and the same centre from ``wheel_centres(odom, joint_states)`` (the
+    plant's own kinematics, a dict wheel link -> (x, z)); and between the forward kinematics and the
+    recorded link transforms composed from odom."""
+    robot = parse(topics["/robot_description"][0][1]["data"])
+    static = {t["child_frame_id"]: t for _, m in topics["/tf_static"] for t in m["transforms"]}
+    tf_by_stamp = {}
+    for _, m in topics["/tf"]:
+        if m["transforms"]:
+            tf_by_stamp[_key(m["transforms"][0]["header"])] = {t["child_frame_id"]: t for t in m["transforms"]}
+    odom_by_stamp = {_key(m["header"]): m for _, m in topics["/odom"]}
+    errors = []
+    for _, js in topics["/joint_states"][::every]:
+        key = _key(js["header"])
+        frames, odom = tf_by_stamp.get(key), odom_by_stamp.get(key)
+        if frames is None or odom is None:
+            continue
+        q = dict(zip(js["name"], js["position"], strict=True))
+        poses = link_poses(robot, q, _pose(frames["base_link"]))
+        for link, (x, z) in wheel_centres(odom, q).items():
+            errors.append(float(np.hypot(poses[link][0, 3] - x, poses[link][2, 3] - z)))
+        chain = {**static, **frames}
+        for link, pose in poses.items():
+            composed, frame = np.eye(4), link
+            while frame != "odom":
+                composed = _pose(chain[frame]) @ composed
+                frame = chain[frame]["header"]["frame_id"]
+            errors.append(float(np.linalg.norm(composed[:3, 3] - pose[:3, 3])))
+    return errors

@@ -1,8 +1,9 @@
 """The plant's topics from an offline ``simulate`` run, written to a bag like the recorder's.
 
 The same topics and types as the live plant: joint_states, odom, contact_forces,
-motor_states and wheel_voltages at every sample, plant_status and /diagnostics at 1 Hz,
-/clock at every sample. Stamps and log times are the simulated time (as the plant stamps
+motor_states, wheel_voltages and /tf (odom -> base_link and the links) at every sample,
+plant_status and /diagnostics at 1 Hz, /clock at every sample, /tf_static and
+robot_description once at the start. Stamps and log times are the simulated time (as the plant stamps
 them when it runs off real time), so live and offline runs are analysed alike. The
 scenario, terrain, voltage and friction are in metadata.yaml's custom_data.
 """
@@ -17,12 +18,20 @@ import numpy as np
 
 from ..physics.params import WHEEL_NAMES, WHEELS, RoverParams
 from ..physics.plant import JOINTS
+from ..physics.urdf import Transform, odom_to_base_link, planar_robot, urdf_text
 from .convert import Converter
 from .types import PLANT_TOPICS, default_typestore
 from .writer import BagWriter
 
 OFFLINE_TOPICS = ("/joint_states", "/odom", "/contact_forces", "/motor_states", "/wheel_voltages", "/plant_status",
-                  "/diagnostics", "/clock")
+                  "/diagnostics", "/clock", "/tf", "/tf_static", "/robot_description")
+
+
+def _transform(t: Transform, header: dict[str, Any]) -> dict[str, Any]:
+    x, y, z = t.translation
+    qx, qy, qz, qw = t.rotation
+    return {"header": {**header, "frame_id": t.parent}, "child_frame_id": t.child,
+            "transform": {"translation": {"x": x, "y": y, "z": z}, "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}}}
 
 
 def _stamp(t: float) -> dict[str, int]:
@@ -60,6 +69,12 @@ def write_offline_bag(path: str | Path, traj: dict[str, np.ndarray], extra: dict
                     custom_data={k: str(v) for k, v in info.items()})
     for topic in OFFLINE_TOPICS:
         bag.add_topic(topic, PLANT_TOPICS[topic])
+    robot = planar_robot(params)
+    start = {"stamp": _stamp(float(t[0]) if n else 0.0), "frame_id": ""}
+    t0 = round(float(t[0]) * 1e9) if n else 0
+    bag.write("/robot_description", t0, conv(PLANT_TOPICS["/robot_description"], {"data": urdf_text(params)}))
+    bag.write("/tf_static", t0, conv(PLANT_TOPICS["/tf_static"], {
+        "transforms": [_transform(tf, start) for tf in robot.fixed_transforms()]}))
     next_status = 1.0
     for k in range(n):
         tk = float(t[k])
@@ -69,8 +84,8 @@ def write_offline_bag(path: str | Path, traj: dict[str, np.ndarray], extra: dict
         torques = [m.gear_ratio * m.torque_constant_nm_per_a * c for c in currents]
         beta = float(traj["beta"][k])
         over = max(beta - hi, 0.0) + min(beta - lo, 0.0)
-        js = {"header": header, "name": list(JOINTS),
-              "position": [float(traj["rho"][k]), beta] + [float(theta[w][k]) for w in WHEELS],
+        position = [float(traj["rho"][k]), beta] + [float(theta[w][k]) for w in WHEELS]
+        js = {"header": header, "name": list(JOINTS), "position": position,
               "velocity": [float(rho_dot[k]), float(beta_dot[k])] + [float(traj[f"omega_{w}"][k]) for w in WHEELS],
               "effort": [0.0, -params.links.bogie_stop_stiffness_nm_per_rad * over, *torques]}
         rho = float(traj["rho"][k])
@@ -101,6 +116,9 @@ def write_offline_bag(path: str | Path, traj: dict[str, np.ndarray], extra: dict
             "/joint_states": js,
             "/odom": od,
             "/contact_forces": {"header": {**header, "frame_id": "odom"}, "wheels": wheels},
+            "/tf": {"transforms": [_transform(tf, header) for tf in (
+                odom_to_base_link(float(traj["x_G"][k]), float(traj["y_G"][k]), rho),
+                *robot.joint_transforms(dict(zip(JOINTS, position, strict=True))))]},
             "/motor_states": {"header": header, "names": names, "current": currents, "torque": torques,
                               "voltage": volts},
         }

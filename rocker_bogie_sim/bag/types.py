@@ -25,8 +25,13 @@ PLANT_TOPICS: dict[str, str] = {
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
     "/wheel_voltages": "rocker_bogie_msgs/msg/WheelVoltages",
     "/clock": "rosgraph_msgs/msg/Clock",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/robot_description": "std_msgs/msg/String",
 }
 """The project's topics (names as the plant publishes them in the root namespace) and their types."""
+LATCHED_TOPICS = frozenset({"/tf_static", "/robot_description"})
+"""Published once, transient local: recorded with a transient-local subscription (a late recorder gets them)."""
 
 
 class BagTypeError(RockerBogieError):

@@ -24,7 +24,7 @@ import numpy as np
 from ..physics.kinematics import points, pose_from_body
 from ..physics.params import WHEEL_ORDER, WHEELS, RoverParams
 from ..physics.terrain import Terrain
-from ..physics.urdf import WHEEL_Y_M, Robot, Transform, robot, urdf_text
+from ..physics.urdf import WHEEL_Y_M, Robot, Transform, odom_to_base_link, robot, urdf_text
 from .outputs import Odometry, PlantOutputs
 
 ODOM_FRAME = "odom"
@@ -40,8 +40,7 @@ TERRAIN_HALF_WIDTH_M = WHEEL_Y_M + 0.5
 
 def base_transform(o: Odometry) -> Transform:
     """odom -> base_link: planar X -> x, planar Y -> z, the pitch about -y."""
-    return Transform(ODOM_FRAME, BASE_FRAME, (o.x_m, 0.0, o.z_m),
-                     (0.0, math.sin(-o.pitch_rad / 2.0), 0.0, math.cos(-o.pitch_rad / 2.0)))
+    return odom_to_base_link(o.x_m, o.z_m, o.pitch_rad)
 
 
 @dataclass(frozen=True)

@@ -178,6 +178,13 @@ class Robot:
         return "\n".join(lines) + "\n"
 
 
+def odom_to_base_link(x_m: float, z_m: float, pitch_rad: float) -> Transform:
+    """``odom`` -> ``base_link`` of a body CoM at planar (x, z) with a counter-clockwise (nose-up) pitch:
+    a rotation about -y (REP-103)."""
+    return Transform("odom", "base_link", (x_m, 0.0, z_m), (0.0, math.sin(-pitch_rad / 2.0), 0.0,
+                                                             math.cos(-pitch_rad / 2.0)))
+
+
 def _num(v: float) -> str:
     text = f"{v:.9g}"
     return "0" if text in ("-0", "0") else text

@@ -39,11 +39,11 @@ ensure_ament_environment()
 
 from rclpy.exceptions import NameValidationException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.validate_topic_name import validate_topic_name  # noqa: E402
 
 from ..bag.convert import Converter  # noqa: E402
-from ..bag.types import PLANT_TOPICS, default_typestore, ensure_type  # noqa: E402
+from ..bag.types import LATCHED_TOPICS, PLANT_TOPICS, default_typestore, ensure_type  # noqa: E402
 from ..bag.writer import STORAGES, BagWriteError, BagWriter  # noqa: E402
 from ..errors import RockerBogieError  # noqa: E402
 from ..paths import check_output_dir  # noqa: E402
@@ -155,7 +155,9 @@ class RecorderNode(Node):
         self._types[topic] = msgtype
         self.received[topic] = self.drops[topic] = self.written[topic] = 0
         qos = QoSProfile(depth=self.opts.depth, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
-                         else ReliabilityPolicy.RELIABLE)
+                         else ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL if topic in LATCHED_TOPICS
+                         else DurabilityPolicy.VOLATILE)
         def callback(m: Any, t: str = topic) -> None:
             self._on_message(t, m)
 

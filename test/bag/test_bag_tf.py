@@ -1,0 +1,75 @@
+"""Bags carry /tf, /tf_static and robot_description, and the recorded URDF (parsed by an independent
+library) at the recorded joint_states and odom -> base_link puts the wheels where the plant's own
+kinematics does, within 1 mm: offline bags (``simulate --bag``) and the live run that ``make run`` records."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from rocker_bogie_sim.physics.kinematics import points, pose_from_body
+from rocker_bogie_sim.physics.params import load_params
+
+from ..conftest import REPO, VENV
+from ..independent import read_mcap
+from ..urdf_fk import bag_wheel_errors
+
+PARAMS = load_params()
+CLI = VENV / "bin" / "rocker-bogie"
+TOPICS = {"/tf", "/tf_static", "/robot_description"}
+
+
+def plant_wheel_centres(odom: dict, q: dict[str, float]) -> dict[str, tuple[float, float]]:
+    """The plant's own wheel centres from its odometry (body CoM) and joint angles: physics/kinematics."""
+    p, o = odom["pose"]["pose"]["position"], odom["pose"]["pose"]["orientation"]
+    pitch = -2.0 * math.atan2(o["y"], o["w"])
+    assert math.isclose(pitch, q["rocker"], abs_tol=1e-9)  # phi = rho
+    pts = points(PARAMS.geometry, pose_from_body(PARAMS.geometry, p["x"], p["z"], q["rocker"], q["bogie"]))
+    return {link: (float(pts[w][0]), float(pts[w][1])) for w, link in
+            (("A", "wheel_front"), ("B", "wheel_middle"), ("C", "wheel_rear"))}
+
+
+def read_bag(folder: Path) -> dict:
+    topics: dict = {}
+    files = sorted(folder.glob("*.mcap"))
+    assert files, f"no MCAP file in {folder}"
+    for f in files:
+        part, clean = read_mcap(f)
+        assert clean, f
+        for topic, msgs in part.items():
+            topics.setdefault(topic, []).extend(msgs)
+    return topics
+
+
+@pytest.mark.skipif(not CLI.exists(), reason="run `make setup` first")
+def test_an_offline_bag_over_a_step(tmp_path):
+    p = subprocess.run([str(CLI), "simulate", "step", "--duration", "6", "--bag", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert p.returncode == 0, p.stderr
+    topics = read_bag(tmp_path / "bag")
+    assert TOPICS <= set(topics)
+    errors = bag_wheel_errors(topics, plant_wheel_centres)
+    assert len(errors) > 1000 and max(errors) < 1e-3
+    rhos = [m["position"][0] for _, m in topics["/joint_states"]]
+    assert max(rhos) - min(rhos) > 0.05  # the step pitched the rover: the check covers a pose that moves
+
+
+DEMO = REPO / "scripts" / "demo.py"
+
+
+@pytest.mark.dds
+def test_the_bag_make_run_records(tmp_path):
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    p = subprocess.run([str(VENV / "bin" / "python"), str(DEMO), "--duration", "3", "--out", str(tmp_path / "demo"),
+                        "--record", str(tmp_path / "run")], capture_output=True, text=True, timeout=300, cwd=REPO,
+                       env=env)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    topics = read_bag(tmp_path / "run" / "bag")
+    assert TOPICS <= set(topics)
+    errors = bag_wheel_errors(topics, plant_wheel_centres, every=5)
+    assert len(errors) > 100 and max(errors) < 1e-3
+
