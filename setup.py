@@ -21,6 +21,7 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/urdf", glob("urdf/*.urdf")),
         (f"share/{PACKAGE}/config/can", glob("config/can/*.dbc")),
+        (f"share/{PACKAGE}/config/foxglove", glob("config/foxglove/*.json")),
         # ros2 run looks in <prefix>/lib/<package>/; pip ignores setup.cfg's
         # install_scripts, so the executables are installed there explicitly.
         (f"lib/{PACKAGE}", glob("scripts/lib/*")),

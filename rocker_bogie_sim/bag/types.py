@@ -28,9 +28,11 @@ PLANT_TOPICS: dict[str, str] = {
     "/tf": "tf2_msgs/msg/TFMessage",
     "/tf_static": "tf2_msgs/msg/TFMessage",
     "/robot_description": "std_msgs/msg/String",
+    "/terrain_markers": "visualization_msgs/msg/MarkerArray",
+    "/contact_markers": "visualization_msgs/msg/MarkerArray",
 }
 """The project's topics (names as the plant publishes them in the root namespace) and their types."""
-LATCHED_TOPICS = frozenset({"/tf_static", "/robot_description"})
+LATCHED_TOPICS = frozenset({"/tf_static", "/robot_description", "/terrain_markers"})
 """Published once, transient local: recorded with a transient-local subscription (a late recorder gets them)."""
 
 

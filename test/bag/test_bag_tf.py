@@ -69,7 +69,9 @@ def test_the_bag_make_run_records(tmp_path):
                        env=env)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     topics = read_bag(tmp_path / "run" / "bag")
-    assert TOPICS <= set(topics)
+    assert TOPICS | {"/terrain_markers", "/contact_markers"} <= set(topics)
+    surface = topics["/terrain_markers"][0][1]["markers"][0]
+    assert surface["header"]["frame_id"] == "odom" and len(surface["points"]) >= 6
     errors = bag_wheel_errors(topics, plant_wheel_centres, every=5)
     assert len(errors) > 100 and max(errors) < 1e-3
 
