@@ -58,6 +58,8 @@ RANGES: dict[str, dict[str, Range]] = {
         "--duration": Range(0.0, 600.0, lo_open=True, unit="s", symbol="S"),
         "--voltage": Range(-48.0, 48.0, unit="V", symbol="V"),
         "--friction": Range(0.0, 5.0, lo_open=True, symbol="MU"),
+        "--steer": Range(-89.0, 89.0, unit="deg", symbol="DEG"),
+        "--yaw-rate": Range(-10.0, 10.0, unit="rad/s", symbol="RAD_S"),
     },
     "climbmap": {
         "--voltage": Range(-48.0, 48.0, unit="V", symbol="V"),

@@ -52,12 +52,20 @@ def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None
     sim.add_argument("--bag", action="store_true",
                      help="also write DIR/bag: the plant's topics from this run, as the recorder writes them")
     sim.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="storage of --bag (mcap)")
+    sim.add_argument("--model", choices=("planar", "spatial"), default="planar",
+                     help="planar (default) or spatial: the 3D rover on a 2.5D --terrain (docs/spatial.md)")
+    sim.add_argument("--config3d", metavar="FILE",
+                     help="spatial rover YAML (default: the packaged config/rover3d.yaml)")
+    sim.add_argument("--steer", type=finite, metavar="DEG", help="spatial: a constant corner-steering angle (deg)")
+    sim.add_argument("--yaw-rate", type=finite, metavar="RAD_S",
+                     help="spatial: turn at this yaw rate through the steering kinematics (rad/s)")
     sim.set_defaults(func=cmd_simulate)
 
     gr = sub.add_parser("graph", parents=[config], help="draw the rover's bond graph (Graphviz DOT)",
                         description="Write the rover's bond graph as DOT, and render it with Graphviz' dot "
                                     "when the file name ends in .svg or .png.")
     gr.add_argument("--out", required=True, metavar="FILE", help="FILE.svg, FILE.png or FILE.dot")
+    gr.add_argument("--model", choices=("planar", "spatial"), default="planar", help="planar (default) or spatial")
     gr.set_defaults(func=cmd_graph)
 
     be = sub.add_parser("bench", parents=[config], help="real-time factors of the offline solver and the 1 kHz stepper",
@@ -108,6 +116,12 @@ def write_outputs(out: Path, traj: dict[str, np.ndarray], summary: dict[str, Any
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    if args.model == "spatial":
+        from .spatial import cmd_simulate_spatial
+
+        return cmd_simulate_spatial(args)
+    if args.steer is not None or args.yaw_rate is not None or args.config3d:
+        raise RockerBogieError("--steer, --yaw-rate and --config3d need --model spatial")
     from tqdm import tqdm
 
     out = Path(args.out)
@@ -205,8 +219,12 @@ def cmd_graph(args: argparse.Namespace) -> int:
     dot = shutil.which("dot")
     if out.suffix.lower() != ".dot" and dot is None:
         check_output_file(out.with_suffix(".dot"), "--out")
-    params = load_params(args.config)
-    dot_text = graph_dot(params)
+    if args.model == "spatial":
+        from .spatial import graph_dot_spatial, params3d
+
+        dot_text = graph_dot_spatial(params3d(args))
+    else:
+        dot_text = graph_dot(load_params(args.config))
     if out.suffix.lower() == ".dot":
         out.write_text(dot_text)
         print(f"wrote {out}")
