@@ -33,9 +33,9 @@ Generalised velocities, each a 1-junction with its inertia (integral causality e
   1-junction closed by a zero effort; the rotation matrix is of the normalised quaternion.
 
 Contact (per wheel, one contact): the wheel is a disc in its steered plane; its contact point cp
-is the lowest rim point under the terrain's normal n (n taken at the wheel centre's (x, y), the
-height and normal then at cp); the penetration is (h(cp) - cp_z) n_z. The velocity of cp (of the
-wheel's material point there) along n, along the rolling direction l in the tangent plane and
+is the lowest rim point under the terrain's normal n at cp (a fixed point, iterated from the
+normal under the wheel centre, ``CONTACT_PASSES`` passes); the penetration is (h(cp) - cp_z) n_z.
+The velocity of cp (of the wheel's material point there) along n, along the rolling direction l in the tangent plane and
 along t = n x l, is a sum of **rotation-modulated transformers** from the generalised velocities
 (the Jacobian of cp, computed from the geometry: ``0_n{w}``, ``0_l{w}``, ``0_t{w}``). On ``1_n``:
 the planar model's unilateral spring and Hunt-Crossley damper; on ``1_l`` and ``1_t``: 2D
@@ -71,8 +71,10 @@ QUATERNION_GAIN_1_S = 10.0
 INPUTS3D = (*(f"u_{w}" for w in WHEELS3D), *(f"steer_{c}" for c in CORNERS))
 """Inputs: armature voltages of the six motors (V), then the four commanded steering angles (rad)."""
 AXES = ("x", "y", "z")
-CONTACT_PASSES = 2
-"""Passes of the contact point's fixed point (the lowest rim point under the normal there)."""
+CONTACT_PASSES = 5
+"""Passes of the contact point's fixed point (the lowest rim point under the normal there). On curved
+ground the spring's energy follows the normal velocity only at the fixed point: with 2 passes the power
+residual over rocks and a rough field is 2e-3 of the supply, with 5 passes 2e-5."""
 
 
 def _r(v: float) -> str:

@@ -104,30 +104,45 @@ def test_quaternion_stays_a_unit_quaternion(flat_model):
     assert np.ptp(np.unwrap(run.rpy()[:, 2])) > 2 * math.pi  # it turned more than a full circle
 
 
-def test_power_balance_while_turning_on_flat_ground(flat_model):
-    # Supplied = dissipated + stored change, with the supplied and dissipated power integrated as
-    # two extra states (the weight's work is part of the supply).
+def _power_residual(model, duration_s: float) -> tuple[float, float]:
+    """(|supplied - dissipated - stored change|, supplied) over a turn of radius 1.5 m, with the supplied
+    and dissipated power integrated as two extra states (the weight's work is part of the supply)."""
     cmd = corner_steering(P3, 0.16, yaw_rate_for_radius(0.16, 1.5))
-    c = flat_model.compiled
+    c = model.compiled
     n = len(c.states)
     u = inputs3d(V, cmd.steer_rad)
     i_s, i_d, i_e = (c.probes.index(k) for k in ("P_source", "P_dissipated", "E_stored"))
     dx, pr = np.empty(n), np.empty(len(c.probes))
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
-        flat_model.rhs(t, np.ascontiguousarray(y[:n]), u, dx, pr)
+        model.rhs(t, np.ascontiguousarray(y[:n]), u, dx, pr)
         return np.concatenate([dx, [pr[i_s], pr[i_d]]])
 
-    x0 = start_state3d(flat_model, 0.0)
-    sol = solve_ivp(f, (0.0, 5.0), np.concatenate([x0, [0.0, 0.0]]), method="LSODA", rtol=1e-8, atol=1e-10)
+    x0 = start_state3d(model, 0.0)
+    sol = solve_ivp(f, (0.0, duration_s), np.concatenate([x0, [0.0, 0.0]]), method="LSODA", rtol=1e-8, atol=1e-10)
     assert sol.success
-    flat_model.rhs(0.0, np.ascontiguousarray(x0), u, dx, pr)
+    model.rhs(0.0, np.ascontiguousarray(x0), u, dx, pr)
     e0 = pr[i_e]
-    flat_model.rhs(5.0, np.ascontiguousarray(sol.y[:n, -1]), u, dx, pr)
+    model.rhs(duration_s, np.ascontiguousarray(sol.y[:n, -1]), u, dx, pr)
     e1 = pr[i_e]
     supplied, dissipated = sol.y[n, -1], sol.y[n + 1, -1]
+    return abs(supplied - dissipated - (e1 - e0)), supplied
+
+
+def test_power_balance_while_turning_on_flat_ground(flat_model):
+    residual, supplied = _power_residual(flat_model, 5.0)
     assert supplied > 10.0
-    assert abs(supplied - dissipated - (e1 - e0)) < 1e-4 * supplied
+    assert residual < 1e-4 * supplied
+
+
+def test_power_balance_while_turning_over_rocks():
+    # Curved ground: the contact point is the fixed point of the lowest rim point under the normal
+    # there (CONTACT_PASSES), so that the spring's energy follows the normal velocity.
+    model = build_model3d(P3, parse_terrain25d("rock:x=0.75,y=0.25,height=0.05,radius=0.25"
+                                               "+rock:x=0.3,y=-0.3,height=0.03,radius=0.3"))
+    residual, supplied = _power_residual(model, 3.0)
+    assert supplied > 10.0
+    assert residual < 1e-4 * supplied
 
 
 def test_steady_turn_follows_the_steering_kinematics(flat_model):
