@@ -9,6 +9,7 @@ S=${BENCH_S:-60}
 echo "== offline integrator =="; .venv/bin/rocker-bogie bench --repeat 5
 echo "== statics =="; "$PY" scripts/bench_statics.py
 echo "== 2.5D terrain query =="; "$PY" scripts/bench_terrain25d.py
+echo "== spatial plant =="; "$PY" scripts/bench_spatial.py
 echo "== plant node, ${S} s =="; scripts/netns.sh "$PY" scripts/bench_plant.py --seconds "$S"
 echo "== recorder, ${S} s =="; scripts/netns.sh "$PY" scripts/bench_recorder.py --duration-s "$S"
 for p in vesc odrive; do
