@@ -467,6 +467,47 @@ def terrain_hn_c() -> str:
             "    (void)nT;\n    terrain25d_normal(T, x, y, o);\n}\n")
 
 
+def stiff_rates3d(params: Rover3DParams) -> dict[str, str]:
+    """-d(p')/d(p) estimates of the stiff momenta, for the fixed-step semi-implicit stepper (as the planar
+    model's): the contacts' damping c pen and traction stiffness mu N / v_eps over each inertia, with the
+    squared lever arm of the contact point for the rotations (upper bounds: a little extra damping)."""
+    p = params
+    pl = p.planar
+    gr = pl.ground
+    k_tr = gr.friction_coefficient / gr.slip_velocity_m_s
+    c_hc = gr.damping_n_s_per_m2
+    r = pl.wheel_radius_m
+    j_eq = reflected_inertia_kg_m2(pl)
+
+    def rate(w: str) -> str:
+        return f"({_r(c_hc)} * pen_{w} + {_r(k_tr)} * N_{w})"
+
+    def lever2(w: str, frm: tuple[str, str, str] | None) -> str:
+        parts = [f"(pb_{w}_{ax} - {frm[i]})" if frm else f"pb_{w}_{ax}" for i, ax in enumerate(AXES)]
+        return "(" + " + ".join(f"{q} * {q}" for q in parts) + ")"
+
+    stiff: dict[str, str] = {}
+    for ax in AXES:
+        stiff[f"I_m{ax}"] = " + ".join(f"{rate(w)} / {_r(p.body.mass_kg)}" for w in WHEELS3D)
+    inertia = {"x": p.body.roll_inertia_kg_m2, "y": p.body.pitch_inertia_kg_m2 + 2.0 * p.links.rocker_inertia_kg_m2,
+               "z": p.body.yaw_inertia_kg_m2}
+    for ax in AXES:
+        stiff[f"I_J{ax}"] = " + ".join(f"{rate(w)} * {lever2(w, None)} / {_r(inertia[ax])}" for w in WHEELS3D)
+    i_diff = p.links.differential_inertia_kg_m2 + 2.0 * p.links.rocker_inertia_kg_m2
+    stiff["I_diff"] = " + ".join(f"{rate(w)} * {lever2(w, (f'D{w[1]}_x', f'D{w[1]}_y', f'D{w[1]}_z'))} / {_r(i_diff)}"
+                                 for w in WHEELS3D)
+    for s in SIDES:
+        stiff[f"I_bogie{s}"] = " + ".join(
+            f"{rate(w)} * {lever2(w, (f'K{s}_x', f'K{s}_y', f'K{s}_z'))} / {_r(pl.links.bogie_inertia_kg_m2)}"
+            for w in WHEELS3D if w[1] == s and w[0] in ("A", "B"))
+    for w in WHEELS3D:
+        stiff[f"I_w{w}"] = f"{_r(r * r * k_tr)} * N_{w} / {_r(j_eq)}"
+        stiff[f"I_L{w}"] = _r(pl.motor.resistance_ohm / pl.motor.inductance_h)
+    for c in CORNERS:
+        stiff[f"I_s{c}"] = _r(p.steering.velocity_gain_nm_s_per_rad / p.steering.steer_inertia_kg_m2)
+    return stiff
+
+
 def build_model3d(params: Rover3DParams, terrain: Terrain25D, native: bool = True) -> SpatialModel:
     """Assemble the graph, assign causality (SCAP) and generate the equations (Python, and C if ``native``)."""
     g = build_graph3d(params)
@@ -481,7 +522,7 @@ def build_model3d(params: Rover3DParams, terrain: Terrain25D, native: bool = Tru
         for ax in AXES:
             probes[f"cp{ax}_{w}"] = f"cp_{w}_{ax}"
             probes[f"c{ax}_{w}"] = f"c_{w}_{ax}"
-    spec = ModelSpec(inputs=INPUTS3D, signals=_signals(params), probes=probes,
+    spec = ModelSpec(inputs=INPUTS3D, signals=_signals(params), probes=probes, stiff_rates=stiff_rates3d(params),
                      externals={"terrain_hn": terrain_hn_function(terrain)})
     compiled = generate(g, spec)
     lib = None

@@ -205,3 +205,17 @@ def test_lateral_slope_loads_follow_the_two_support_lines(tmp_path):
     down = sum(float(run.probe(f"N_{k}R")[-1]) for k in "ABC")
     assert abs(up - weight * (math.cos(g) / 2 - math.sin(g) * h / w)) < 0.02 * up
     assert abs(down - weight * (math.cos(g) / 2 + math.sin(g) * h / w)) < 0.02 * down
+
+
+def test_fixed_step_stepper_at_1khz_follows_the_adaptive_run(flat_model):
+    from rocker_bogie_sim.physics.simulate import Stepper
+
+    x0 = start_state3d(flat_model, 0.0)
+    u = inputs3d(V)
+    stepper = Stepper(flat_model, x0, 1e-3)  # type: ignore[arg-type]
+    stepper.advance(3000, u)
+    ref = run_spatial(flat_model, u, 3.0, x0)
+    i = flat_model.index("x_G")
+    travelled = ref.state("x_G")[-1] - x0[i]
+    assert travelled > 0.3
+    assert abs(stepper.x[i] - ref.state("x_G")[-1]) < 0.01 * travelled
