@@ -63,3 +63,14 @@ def test_spatial_graph_is_drawn(tmp_path: Path):
     assert p.returncode == 0, p.stderr
     text = (tmp_path / "g.dot").read_text()
     assert "MGY_x" in text and "MTF_q0x" in text and "R_trlAL" in text
+
+
+def test_spatial_gif(tmp_path: Path):
+    from PIL import Image
+
+    out = tmp_path / "gif"
+    p = run("simulate", "--model", "spatial", "--terrain", "flat+rock:x=0.9,y=0.25,height=0.04,radius=0.2",
+            "--duration", "0.5", "--gif", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    with Image.open(out / "animation.gif") as im:
+        assert im.format == "GIF" and im.n_frames >= 5

@@ -151,9 +151,14 @@ def cmd_simulate_spatial(args: argparse.Namespace) -> int:
                "engine": model.engine, "steps": run.steps, "rhs_calls": run.rhs_calls}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     _plots(traj, out)
+    if args.gif:
+        from ..analysis.spatial_anim import save_gif
+
+        save_gif(run, params, terrain, out / "animation.gif")
     print(f"spatial: {t_end:.2f} s simulated in {wall:.2f} s; distance {dist:.3f} m, mean yaw rate "
           f"{summary['mean_yaw_rate_rad_s']:.4f} rad/s")
-    print(f"wrote {out}/trajectory.csv, summary.json, track.png, heights.png, forces.png")
+    print(f"wrote {out}/trajectory.csv, summary.json, track.png, heights.png, forces.png"
+          + (", animation.gif" if args.gif else ""))
     if run.error:
         print(f"rocker-bogie simulate: error: {run.error} (results up to then are in {out})", file=sys.stderr)
         return 2
