@@ -61,6 +61,8 @@ RANGES: dict[str, dict[str, Range]] = {
         "--speed": Range(-2.0, 2.0, unit="m/s", symbol="M_S"),
         "--voltage-limit": Range(0.0, 48.0, lo_open=True, unit="V", symbol="V"),
         "--control-rate": Range(1.0, 1000.0, unit="Hz", symbol="HZ"),
+        "--steer": Range(-89.0, 89.0, unit="deg", symbol="DEG"),
+        "--yaw-rate": Range(-10.0, 10.0, unit="rad/s", symbol="RAD_S"),
     },
     "climbmap": {
         "--voltage": Range(-48.0, 48.0, unit="V", symbol="V"),

@@ -33,9 +33,9 @@ Generalised velocities, each a 1-junction with its inertia (integral causality e
   1-junction closed by a zero effort; the rotation matrix is of the normalised quaternion.
 
 Contact (per wheel, one contact): the wheel is a disc in its steered plane; its contact point cp
-is the lowest rim point under the terrain's normal n (n taken at the wheel centre's (x, y), the
-height and normal then at cp); the penetration is (h(cp) - cp_z) n_z. The velocity of cp (of the
-wheel's material point there) along n, along the rolling direction l in the tangent plane and
+is the lowest rim point under the terrain's normal n at cp (a fixed point, iterated from the
+normal under the wheel centre, ``CONTACT_PASSES`` passes); the penetration is (h(cp) - cp_z) n_z.
+The velocity of cp (of the wheel's material point there) along n, along the rolling direction l in the tangent plane and
 along t = n x l, is a sum of **rotation-modulated transformers** from the generalised velocities
 (the Jacobian of cp, computed from the geometry: ``0_n{w}``, ``0_l{w}``, ``0_t{w}``). On ``1_n``:
 the planar model's unilateral spring and Hunt-Crossley damper; on ``1_l`` and ``1_t``: 2D
@@ -71,8 +71,10 @@ QUATERNION_GAIN_1_S = 10.0
 INPUTS3D = (*(f"u_{w}" for w in WHEELS3D), *(f"steer_{c}" for c in CORNERS))
 """Inputs: armature voltages of the six motors (V), then the four commanded steering angles (rad)."""
 AXES = ("x", "y", "z")
-CONTACT_PASSES = 2
-"""Passes of the contact point's fixed point (the lowest rim point under the normal there)."""
+CONTACT_PASSES = 5
+"""Passes of the contact point's fixed point (the lowest rim point under the normal there). On curved
+ground the spring's energy follows the normal velocity only at the fixed point: with 2 passes the power
+residual over rocks and a rough field is 2e-3 of the supply, with 5 passes 2e-5."""
 
 
 def _r(v: float) -> str:
@@ -465,6 +467,47 @@ def terrain_hn_c() -> str:
             "    (void)nT;\n    terrain25d_normal(T, x, y, o);\n}\n")
 
 
+def stiff_rates3d(params: Rover3DParams) -> dict[str, str]:
+    """-d(p')/d(p) estimates of the stiff momenta, for the fixed-step semi-implicit stepper (as the planar
+    model's): the contacts' damping c pen and traction stiffness mu N / v_eps over each inertia, with the
+    squared lever arm of the contact point for the rotations (upper bounds: a little extra damping)."""
+    p = params
+    pl = p.planar
+    gr = pl.ground
+    k_tr = gr.friction_coefficient / gr.slip_velocity_m_s
+    c_hc = gr.damping_n_s_per_m2
+    r = pl.wheel_radius_m
+    j_eq = reflected_inertia_kg_m2(pl)
+
+    def rate(w: str) -> str:
+        return f"({_r(c_hc)} * pen_{w} + {_r(k_tr)} * N_{w})"
+
+    def lever2(w: str, frm: tuple[str, str, str] | None) -> str:
+        parts = [f"(pb_{w}_{ax} - {frm[i]})" if frm else f"pb_{w}_{ax}" for i, ax in enumerate(AXES)]
+        return "(" + " + ".join(f"{q} * {q}" for q in parts) + ")"
+
+    stiff: dict[str, str] = {}
+    for ax in AXES:
+        stiff[f"I_m{ax}"] = " + ".join(f"{rate(w)} / {_r(p.body.mass_kg)}" for w in WHEELS3D)
+    inertia = {"x": p.body.roll_inertia_kg_m2, "y": p.body.pitch_inertia_kg_m2 + 2.0 * p.links.rocker_inertia_kg_m2,
+               "z": p.body.yaw_inertia_kg_m2}
+    for ax in AXES:
+        stiff[f"I_J{ax}"] = " + ".join(f"{rate(w)} * {lever2(w, None)} / {_r(inertia[ax])}" for w in WHEELS3D)
+    i_diff = p.links.differential_inertia_kg_m2 + 2.0 * p.links.rocker_inertia_kg_m2
+    stiff["I_diff"] = " + ".join(f"{rate(w)} * {lever2(w, (f'D{w[1]}_x', f'D{w[1]}_y', f'D{w[1]}_z'))} / {_r(i_diff)}"
+                                 for w in WHEELS3D)
+    for s in SIDES:
+        stiff[f"I_bogie{s}"] = " + ".join(
+            f"{rate(w)} * {lever2(w, (f'K{s}_x', f'K{s}_y', f'K{s}_z'))} / {_r(pl.links.bogie_inertia_kg_m2)}"
+            for w in WHEELS3D if w[1] == s and w[0] in ("A", "B"))
+    for w in WHEELS3D:
+        stiff[f"I_w{w}"] = f"{_r(r * r * k_tr)} * N_{w} / {_r(j_eq)}"
+        stiff[f"I_L{w}"] = _r(pl.motor.resistance_ohm / pl.motor.inductance_h)
+    for c in CORNERS:
+        stiff[f"I_s{c}"] = _r(p.steering.velocity_gain_nm_s_per_rad / p.steering.steer_inertia_kg_m2)
+    return stiff
+
+
 def build_model3d(params: Rover3DParams, terrain: Terrain25D, native: bool = True) -> SpatialModel:
     """Assemble the graph, assign causality (SCAP) and generate the equations (Python, and C if ``native``)."""
     g = build_graph3d(params)
@@ -479,7 +522,7 @@ def build_model3d(params: Rover3DParams, terrain: Terrain25D, native: bool = Tru
         for ax in AXES:
             probes[f"cp{ax}_{w}"] = f"cp_{w}_{ax}"
             probes[f"c{ax}_{w}"] = f"c_{w}_{ax}"
-    spec = ModelSpec(inputs=INPUTS3D, signals=_signals(params), probes=probes,
+    spec = ModelSpec(inputs=INPUTS3D, signals=_signals(params), probes=probes, stiff_rates=stiff_rates3d(params),
                      externals={"terrain_hn": terrain_hn_function(terrain)})
     compiled = generate(g, spec)
     lib = None
