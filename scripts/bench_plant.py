@@ -5,13 +5,16 @@
 Starts ``plant`` as a process, drives it with the nominal voltage and prints: the CPU share
 of one core (from /proc), the tick jitter (deviation of the tick interval from the 10 ms
 period, p50 and p99, measured by the node itself and, as delivery jitter, at a subscriber),
-the command-to-effect latency (a voltage change until motor_states reports it, p50 and p99)
-and the overruns the plant counted. Run it inside a loopback-only network namespace.
+the command delay the plant measures itself (from a command's arrival to the physics step it acts
+from, p50 and p99 per 1 s period, on plant_status), the command-to-report latency (a voltage
+change until motor_states reports it, p50 and p99: it includes the wait for the next 10 ms
+publication) and the overruns the plant counted. Run it inside a loopback-only network namespace.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import subprocess
 import sys
@@ -39,8 +42,11 @@ def cpu_seconds(pid: int) -> float:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
+                    help="a plant parameter (repeatable), e.g. -p publish_link_tf:=false")
     args = ap.parse_args(argv)
-    plant = subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.ros.plant_node", "--ros-args",
+    params = [arg for p in args.param for arg in ("-p", p)]
+    plant = subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.ros.plant_node", "--ros-args", *params,
                               "--log-level", "warn"])
     rclpy.init()
     node = rclpy.create_node("bench_plant")
@@ -94,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     lat = np.array(latencies) * 1000.0
     overruns = status[-1].overruns if status else -1
     rtf = status[-1].real_time_factor if status else float("nan")
-    print(f"plant at 1 kHz physics / 100 Hz publishing, {wall1 - wall0:.0f} s measured:")
+    print(f"plant at 1 kHz physics / 100 Hz publishing, {wall1 - wall0:.0f} s measured"
+          + (f" ({', '.join(args.param)})" if args.param else "") + ":")
     print(f"  CPU: {100 * (cpu1 - cpu0) / (wall1 - wall0):.1f} % of one core")
     ticks = status[2:] or status  # skip the start-up periods
     p99s = [s.tick_jitter_p99_ms for s in ticks]
@@ -109,8 +116,15 @@ def main(argv: list[str] | None = None) -> int:
               f"p99 jitter {'<' if share < 1.0 else '>='} 2 ms")
     print(f"  delivery jitter at a subscriber (joint_states inter-arrival - 10 ms): p50 "
           f"{np.percentile(jitter, 50):.3f} ms, p99 {np.percentile(jitter, 99):.3f} ms ({len(gaps)} intervals)")
-    print(f"  command-to-effect latency: p50 {np.percentile(lat, 50):.2f} ms, p99 {np.percentile(lat, 99):.2f} ms "
-          f"({len(lat)} steps)")
+    timed = [st for st in ticks if math.isfinite(st.command_delay_p99_ms)]
+    if timed:
+        d50 = [st.command_delay_p50_ms for st in timed]
+        d99 = [st.command_delay_p99_ms for st in timed]
+        print(f"  command delay in the plant (arrival to the physics step it acts from, per 1 s period): p50 median "
+              f"{np.median(d50):.3f} ms; p99 median {np.median(d99):.3f} ms, worst period {max(d99):.3f} ms "
+              f"({len(timed)} periods; one physics period = 1 ms)")
+    print(f"  command-to-report latency (until motor_states shows it; publishing every 10 ms): p50 "
+          f"{np.percentile(lat, 50):.2f} ms, p99 {np.percentile(lat, 99):.2f} ms ({len(lat)} steps)")
     print(f"  overruns: {overruns}; real-time factor {rtf:.4f}")
     return 0
 

@@ -6,7 +6,13 @@ parameter callbacks; everything it decides is here, and unit-tested without DDS.
 One tick (:meth:`PlantCore.tick`) writes the command to the backend, brings the backend up to
 date (sim: whole fixed physics steps on simulated time, paced by :class:`~.ticks.PacedClock`;
 hardware: poll the bus, check the feedback age), reads it and builds the
-:class:`~.outputs.PlantOutputs`. Commands are only validated and stored (:meth:`PlantCore.command`).
+:class:`~.outputs.PlantOutputs`. A command (:meth:`PlantCore.command`) is validated and stored; with
+the sim backend it also reaches the physics at once: the physics is advanced to the first step
+boundary at or after the command's arrival on the paced clock, and the command acts from there, so
+it waits less than one physics period instead of up to a tick. That delay (simulated time between
+the arrival and the step it acts from) is measured for every command and reported per status
+window (``command_delay_p50_ms``, ``command_delay_p99_ms``); a hardware backend gets its command at
+the next tick (it sends at its own rate) and reports no delay (nan).
 A watchdog holds every motor at 0 V when commands stop for ``command_timeout_s``; malformed
 commands are rejected whole, counted and warned about at a limited rate. A backend fault holds
 every wheel at 0 V and clears only when the feedback is back and :meth:`PlantCore.reset_fault` is
@@ -122,7 +128,22 @@ class PlantCore:
         if self.watchdog_active and self.accepted > 1:
             self._say("info", "commands resumed")
         self.watchdog_active = False
+        self._apply_now(now_s)
         return True
+
+    def _apply_now(self, now_s: float) -> None:
+        """sim: advance the physics to the first step boundary at or after the command's arrival, apply it
+        from there, and record the delay (before the first tick the clock is not running: the tick applies it)."""
+        if not self.simulated or self._first_tick or self.backend.state is not State.ACTIVE:
+            return
+        arrival_s = self.clock.target(now_s)
+        dt_s = 1.0 / self.cfg["physics_rate_hz"]
+        t_s = self.backend.time_s
+        steps = max(0, math.ceil((arrival_s - t_s) / dt_s - 1e-9))
+        if steps > 0:  # capped (a stall): the tick counts the overrun and resynchronises
+            self._call("update", self.backend.update, t_s + steps * dt_s, self.clock.max_steps())
+        self._write(self.volts)
+        self.stats.command_delay(abs(self.backend.time_s - arrival_s) * 1000.0)
 
     def reset(self, now_s: float) -> tuple[bool, str]:
         """Put the simulated rover back at its start: (success, message)."""
@@ -243,7 +264,8 @@ class PlantCore:
         return rtf, {"backend": self.cfg["backend"], "sim_time": t_s, "real_time_factor": max(rtf, 0.0),
                      "commands_accepted": self.accepted, "commands_rejected": self.rejected, "overruns": s.overruns,
                      "watchdog_active": self.watchdog_active, "tick_jitter_p50_ms": s.p50_ms,
-                     "tick_jitter_p99_ms": s.p99_ms, "ticks": s.ticks, "ticks_late_2ms": s.late}
+                     "tick_jitter_p99_ms": s.p99_ms, "ticks": s.ticks, "ticks_late_2ms": s.late,
+                     "command_delay_p50_ms": s.command_p50_ms, "command_delay_p99_ms": s.command_p99_ms}
 
     def idle_message(self) -> str:
         if self.accepted == 0:
@@ -265,6 +287,8 @@ class PlantCore:
                   "commands_accepted": str(self.accepted), "commands_rejected": str(self.rejected),
                   "overruns": str(overruns), "watchdog_active": str(self.watchdog_active),
                   "tick_jitter_p99_ms": f"{self.stats.p99_ms:.3f}", "backend_state": self.backend.state.value,
+                  "command_delay_p50_ms": f"{self.stats.command_p50_ms:.3f}",
+                  "command_delay_p99_ms": f"{self.stats.command_p99_ms:.3f}",
                   "fault": fault or "", "backend_errors": str(self.backend_errors), "resets": str(self.resets)}
         fb = self.feedback
         if fb is not None and not self.simulated:

@@ -1,8 +1,9 @@
 """The plant node's timing, without ROS (no rclpy here): tick statistics and the paced simulated clock.
 
 * :class:`TickStats`: jitter of each tick against the timer period (from the second tick on),
-  ticks later than ``LATE_MS``, overruns (ticks whose physics fell behind), and the jitter
-  percentiles and real-time factor of each status window (one a second).
+  ticks later than ``LATE_MS``, overruns (ticks whose physics fell behind), the command delays
+  (:meth:`TickStats.command_delay`), and the percentiles and real-time factor of each status
+  window (one a second).
 * :class:`PacedClock`: where the backend's clock should be at a wall-clock instant: the simulated
   time at the last sync plus the wall time since, times the real-time factor. A hiccup is caught up
   at most ``CATCH_UP_TICKS`` ticks' worth of physics; beyond that the tick is an overrun and the
@@ -29,6 +30,9 @@ class TickStats:
         self.overruns = 0
         self.p50_ms = self.p99_ms = 0.0
         self._jitter_ms: list[float] = []
+        self.command_p50_ms = self.command_p99_ms = math.nan  # nan: no command timed in the last window
+        self.commands_timed = 0
+        self._command_ms: list[float] = []
         self._last_s: float | None = None
         self._window_wall_s = now_s
         self._window_t_s = backend_t_s
@@ -41,6 +45,11 @@ class TickStats:
             self.ticks += 1
             self.late += jitter_ms > LATE_MS
         self._last_s = now_s
+
+    def command_delay(self, delay_ms: float) -> None:
+        """Record how far (simulated ms) from its arrival a command started to act on the physics."""
+        self._command_ms.append(delay_ms)
+        self.commands_timed += 1
 
     def overrun(self) -> int:
         """Count an overrun; returns the count so far."""
@@ -62,8 +71,16 @@ class TickStats:
         self._window_wall_s, self._window_t_s = now_s, backend_t_s
         jitter = sorted(self._jitter_ms) or [0.0]
         self._jitter_ms = []
-        self.p50_ms, self.p99_ms = jitter[len(jitter) // 2], jitter[min(len(jitter) - 1, int(0.99 * len(jitter)))]
+        self.p50_ms, self.p99_ms = _percentiles(jitter)
+        delays = sorted(self._command_ms)
+        self._command_ms = []
+        self.command_p50_ms, self.command_p99_ms = _percentiles(delays) if delays else (math.nan, math.nan)
         return rtf
+
+
+def _percentiles(values: list[float]) -> tuple[float, float]:
+    """(p50, p99) of sorted ``values`` (nearest rank below)."""
+    return values[len(values) // 2], values[min(len(values) - 1, int(0.99 * len(values)))]
 
 
 class PacedClock:

@@ -38,9 +38,12 @@ def _color(name: str) -> ColorRGBA:
     return ColorRGBA(r=r, g=g, b=b, a=a)
 
 
-def transform_msg(t: Transform, stamp: Any) -> Any:
-    msg = TransformStamped(child_frame_id=t.child)
-    msg.header.stamp, msg.header.frame_id = stamp, t.parent
+def transform_msg(t: Transform, stamp: Any, msg: Any = None) -> Any:
+    """``t`` as a TransformStamped (filled into ``msg`` when given: reusing one is cheaper than a new one)."""
+    if msg is None:
+        msg = TransformStamped(child_frame_id=t.child)
+        msg.header.frame_id = t.parent
+    msg.header.stamp = stamp
     tr, q = msg.transform.translation, msg.transform.rotation
     tr.x, tr.y, tr.z = t.translation
     q.x, q.y, q.z, q.w = t.rotation
@@ -60,6 +63,7 @@ class ScenePublisher:
         self.pub_tf = node.create_publisher(TFMessage, "/tf", qos) if TFMessage is not None else None
         self.pub_contacts = node.create_publisher(MarkerArray, "contact_markers", qos)
         self._next_markers_s = -1.0
+        self._tf_msgs: dict[str, Any] = {}  # the last tick's messages, refilled (publish serialises them at once)
         if link_tf:
             node.create_publisher(String, "robot_description", LATCHED).publish(String(data=scene.urdf))
             if TFMessage is not None:
@@ -71,8 +75,10 @@ class ScenePublisher:
 
     def publish(self, stamp: Any, out: PlantOutputs, now_s: float) -> None:
         if self.pub_tf is not None:
-            tfs = [transform_msg(t, stamp) for t in self.scene.transforms(out, self.link_tf)]
+            tfs = [transform_msg(t, stamp, self._tf_msgs.get(t.child))
+                   for t in self.scene.transforms(out, self.link_tf)]
             if tfs:
+                self._tf_msgs = {m.child_frame_id: m for m in tfs}
                 self.pub_tf.publish(TFMessage(transforms=tfs))
         if now_s >= self._next_markers_s:
             self._next_markers_s = max(self._next_markers_s + CONTACT_MARKER_PERIOD_S, now_s)
