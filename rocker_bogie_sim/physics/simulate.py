@@ -344,8 +344,9 @@ def _native_indices(model: RoverModel) -> tuple[np.ndarray, np.ndarray, np.ndarr
     penetration probes' indices (once per model)."""
     native = model.native
     assert native is not None
-    cached = native.rbs_indices
+    cached = native.rbs_indices or _INDICES.get(str(native.library))
     if cached is not None:
+        native.rbs_indices = cached
         return cached  # type: ignore[return-value]
     c = model.compiled
     cols, pat = jacobian_structure(c.equations, c.states)
@@ -353,7 +354,12 @@ def _native_indices(model: RoverModel) -> tuple[np.ndarray, np.ndarray, np.ndarr
     geo = geometry_dependencies(c.equations, c.states, c.inputs, c.parameters)
     out = (cols, np.ascontiguousarray(pat), geo, pen)
     native.rbs_indices = out
+    _INDICES[str(native.library)] = out
     return out
+
+
+_INDICES: dict[str, tuple[np.ndarray, ...]] = {}
+"""The indices per compiled library (one structure each): computed once per process."""
 
 
 def _run_lsoda(model: RoverModel, volts: Callable[[float], np.ndarray], x0: np.ndarray, duration_s: float,

@@ -53,7 +53,8 @@ def _schema(spec: SweepSpec) -> Any:
     fields = [pa.field("index", pa.int64())] + [pa.field(a.name, pa.float64()) for a in spec.axes]
     types = {"crossed": pa.bool_(), "stalled": pa.bool_(), "stalled_wheel": pa.string(), "error": pa.string()}
     fields += [pa.field(m, types.get(m, pa.float64())) for m in METRICS if m in spec.metrics]
-    fields += [pa.field("wall_s", pa.float64()), pa.field("worker", pa.string()), pa.field("compiles", pa.int64())]
+    fields += [pa.field("wall_s", pa.float64()), pa.field("cpu_s", pa.float64()), pa.field("worker", pa.string()),
+               pa.field("compiles", pa.int64())]
     return pa.schema(fields)
 
 
@@ -251,6 +252,7 @@ def summary(spec: SweepSpec, table: Any, outcome: Outcome, total: int) -> dict[s
         elif vals:
             stats[m] = {"min": min(vals), "mean": sum(vals) / len(vals), "max": max(vals)}
     walls = [float(r["wall_s"]) for r in rows]
+    cpus = [float(r["cpu_s"]) for r in rows]
     return {
         "digest": spec.digest, "design": spec.design, "axes": [a.name for a in spec.axes],
         "runs": len(rows), "design_points": total, "failed": len(errors),
@@ -261,6 +263,7 @@ def summary(spec: SweepSpec, table: Any, outcome: Outcome, total: int) -> dict[s
         "compilations": int(sum(int(r["compiles"]) for r in rows)),
         "workers_seen": len({r["worker"] for r in rows}),
         "run_wall_s": {"mean": sum(walls) / len(walls), "max": max(walls)} if walls else None,
+        "run_cpu_s": {"mean": sum(cpus) / len(cpus), "max": max(cpus)} if cpus else None,
         "this_call": {"engine": outcome.engine, "workers": outcome.workers, "runs": outcome.done,
                       "resumed_from": outcome.skipped, "wall_s": outcome.wall_s,
                       "runs_per_s": outcome.done / outcome.wall_s if outcome.wall_s > 0 else None},

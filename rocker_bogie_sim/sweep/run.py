@@ -5,10 +5,7 @@ the model from the values alone (the compiled library holds no value, :mod:`..ph
 settles deterministically and integrates with the same C code. A run that fails (a blow-up, a pose
 that does not exist) returns its error in ``error`` and the metrics it has as NaN.
 
-The control law is named in the SPEC (``control``); :data:`CONTROL_LAWS` maps a name to a function
-``(params, point, voltage_v) -> voltage`` (a constant, or a function of time giving the three motor
-voltages), which is what :func:`..physics.simulate.run_offline` drives the motors with. ``open`` is a
-constant voltage; a closed-loop law is added here by name.
+The control law is named in the SPEC (``control``) and looked up in :data:`.laws.CONTROL_LAWS`.
 """
 
 from __future__ import annotations
@@ -16,25 +13,15 @@ from __future__ import annotations
 import os
 import socket
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from ..errors import RockerBogieError
 from ..physics.params import WHEELS, RoverParams, params_from_dict
+from .laws import CONTROL_LAWS
 from .spec import Base, rover_tree
-
-Voltage = Callable[[float], np.ndarray] | float
-
-
-def _open_loop(params: RoverParams, point: Mapping[str, float], voltage_v: float) -> Voltage:
-    """The same constant voltage on every motor."""
-    return voltage_v
-
-
-CONTROL_LAWS: dict[str, Callable[[RoverParams, Mapping[str, float], float], Voltage]] = {"open": _open_loop}
-"""Control law name -> the motor voltages of a run."""
 
 
 def scenario(base: Base, point: Mapping[str, float]) -> tuple[RoverParams, Any, float | None, float, float]:
@@ -125,16 +112,16 @@ def worker_name() -> str:
 
 def run_batch(base: Base, batch: list[tuple[int, dict[str, float]]]) -> list[dict[str, Any]]:
     """Run the points of a batch (a task of the local pool or of a Dask worker): one row each, with
-    the point, its metrics, the run's wall time, the worker and the compilations it caused."""
+    the point, its metrics, the run's wall and CPU time, the worker and the compilations it caused."""
     from ..physics.bondgraph.native import compile_count
 
     rows = []
     for index, point in batch:
-        c0, t0 = compile_count(), time.perf_counter()
+        c0, t0, cpu0 = compile_count(), time.perf_counter(), time.process_time()
         try:
             metrics = run_point(base, point)
         except Exception as exc:  # a failing run is recorded, the sweep goes on
             metrics = _failed(f"{type(exc).__name__}: {exc}")
         rows.append({"index": index, **point, **metrics, "wall_s": time.perf_counter() - t0,
-                     "worker": worker_name(), "compiles": compile_count() - c0})
+                     "cpu_s": time.process_time() - cpu0, "worker": worker_name(), "compiles": compile_count() - c0})
     return rows

@@ -41,6 +41,7 @@ import numpy as np
 from ..errors import RockerBogieError
 from ..physics.loader import clip, load_yaml, show
 from ..physics.params import RANGES, default_config_path, params_from_dict
+from .laws import CONTROL_LAWS
 
 MODELS = ("planar",)
 """Model structures a sweep can run (``spatial`` joins once it exists)."""
@@ -212,8 +213,6 @@ def parse_spec(tree: Any, folder: Path) -> SweepSpec:
     model = tree.get("model", "planar")
     if model not in MODELS:
         raise SweepError(f"unknown model {show(model)}; allowed: {', '.join(MODELS)}")
-    from .run import CONTROL_LAWS
-
     control = tree.get("control", "open")
     if control not in CONTROL_LAWS:
         raise SweepError(f"unknown control law {show(control)}; allowed: {', '.join(CONTROL_LAWS)}")
