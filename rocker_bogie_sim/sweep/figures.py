@@ -15,6 +15,8 @@ from ..physics.params import params_from_dict
 from .spec import SweepSpec
 
 MAX_BINS = 12
+"""An axis with more distinct values is binned (main effects) or drawn run by run (heatmaps)."""
+EFFECT_BINS = 8
 
 
 def plot_metric(spec: SweepSpec) -> str:
@@ -29,8 +31,8 @@ def _bins(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     uniq = np.unique(values)
     if len(uniq) <= MAX_BINS:
         return np.searchsorted(uniq, values), uniq
-    edges = np.linspace(values.min(), values.max(), MAX_BINS + 1)
-    idx = np.clip(np.searchsorted(edges, values, side="right") - 1, 0, MAX_BINS - 1)
+    edges = np.linspace(values.min(), values.max(), EFFECT_BINS + 1)
+    idx = np.clip(np.searchsorted(edges, values, side="right") - 1, 0, EFFECT_BINS - 1)
     return idx, 0.5 * (edges[1:] + edges[:-1])
 
 
@@ -57,20 +59,31 @@ def save_figures(spec: SweepSpec, table: Any, out: Path) -> list[Path]:
     written = []
     names = [a.name for a in spec.axes]
     for a, b in itertools.combinations(names, 2):
-        ia, ca = _bins(np.array([r[a] for r in rows]))
-        ib, cb = _bins(np.array([r[b] for r in rows]))
-        grid = np.full((len(cb), len(ca)), np.nan)
-        for i in range(len(cb)):
-            for j in range(len(ca)):
-                sel = (ib == i) & (ia == j) & np.isfinite(y)
-                if sel.any():
-                    grid[i, j] = float(np.mean(y[sel]))
+        xa, xb = np.array([r[a] for r in rows]), np.array([r[b] for r in rows])
         fig, ax = plt.subplots(figsize=(6.0, 4.5))
-        mesh = ax.pcolormesh(_edges(ca), _edges(cb), grid, cmap="viridis", shading="flat")
-        fig.colorbar(mesh, ax=ax, label=label)
+        if len(np.unique(xa)) > MAX_BINS or len(np.unique(xb)) > MAX_BINS:
+            # A sampled design (random, lhs, sobol): each run where it is, coloured by the metric.
+            ok = np.isfinite(y)
+            dots = ax.scatter(xa[ok], xb[ok], c=y[ok], cmap="viridis", s=36, edgecolors="k", linewidths=0.3)
+            if (~ok).any():
+                ax.scatter(xa[~ok], xb[~ok], marker="x", color="red", label="error")
+                ax.legend(fontsize=8)
+            fig.colorbar(dots, ax=ax, label="crossed (1) or not (0)" if metric == "crossed" else label)
+            ax.set_title(f"{metric}: each run", fontsize=9)
+        else:
+            ia, ca = _bins(xa)
+            ib, cb = _bins(xb)
+            grid = np.full((len(cb), len(ca)), np.nan)
+            for i in range(len(cb)):
+                for j in range(len(ca)):
+                    sel = (ib == i) & (ia == j) & np.isfinite(y)
+                    if sel.any():
+                        grid[i, j] = float(np.mean(y[sel]))
+            mesh = ax.pcolormesh(_edges(ca), _edges(cb), grid, cmap="viridis", shading="flat")
+            fig.colorbar(mesh, ax=ax, label=label)
+            ax.set_title(f"{label}: mean over the runs in each cell", fontsize=9)
         ax.set_xlabel(a)
         ax.set_ylabel(b)
-        ax.set_title(f"{label}: mean over the runs in each cell", fontsize=9)
         fig.tight_layout()
         path = out / f"heatmap_{_safe(a)}__{_safe(b)}.png"
         fig.savefig(path, dpi=110)
