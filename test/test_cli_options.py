@@ -20,7 +20,8 @@ from .conftest import REPO, VENV
 
 CLI = VENV / "bin" / "rocker-bogie"
 REQUIRED = {"statics": ["--terrain", "flat", "--x-rear", "0"], "can-emulator": ["--protocol", "vesc"],
-            "graph": ["--out", "g.dot"], "analyze": ["run"], "reindex": ["bag"], "sweep": ["spec.yaml"]}
+            "graph": ["--out", "g.dot"], "analyze": ["run"], "reindex": ["bag"], "sweep": ["spec.yaml"],
+            "optimize": ["spec.yaml"]}
 
 
 def subparsers() -> dict[str, argparse.ArgumentParser]:

@@ -68,6 +68,9 @@ RANGES: dict[str, dict[str, Range]] = {
         "--workers": Range(1, 256, integer=True, symbol="N"),
         "--limit": Range(1, 1_000_000, integer=True, symbol="N"),
     },
+    "optimize": {
+        "--workers": Range(1, 256, integer=True, symbol="N"),
+    },
     "bench": {
         "--stepper-seconds": Range(0.01, 600.0, unit="s", symbol="S"),  # ten 1 ms steps at least
         "--max-step": Range(0.0, 1.0, lo_open=True, unit="s", symbol="S"),

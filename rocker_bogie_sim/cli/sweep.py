@@ -30,6 +30,20 @@ def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None
                     help="run only the first N points of the design (the same rows as the full sweep's first N)")
     sw.set_defaults(func=cmd_sweep)
 
+    op = sub.add_parser("optimize", help="design search over rover fields (differential evolution, local or Dask)",
+                        description="Search the SPEC's axes (range bounds) for the design that scores best on its "
+                                    "objective (largest_step or min_energy_per_m) with scipy's differential "
+                                    "evolution, the population evaluated on local processes or a Dask cluster. "
+                                    "Writes DIR/best_rover.yaml, DIR/history.parquet, DIR/convergence.png and "
+                                    "DIR/optimize.json. See docs/sweep.md.")
+    op.add_argument("spec", metavar="SPEC", help="the search's YAML file")
+    where = op.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="local processes (default: the number of cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a Dask distributed scheduler, tcp://HOST:PORT")
+    op.add_argument("--out", metavar="DIR", default="out/optimize", help="output folder (default: out/optimize)")
+    op.set_defaults(func=cmd_optimize)
+
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm
@@ -79,6 +93,41 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           + f", {outcome.skipped} done before), {info['failed']} failed, "
           f"{info['compilations']} compilations")
     print(f"wrote {out}/summary.json and {len(figures)} figures")
+    return 0
+
+
+def cmd_optimize(args: argparse.Namespace) -> int:
+    from ..sweep.engine import check_scheduler, connect
+    from ..sweep.optimize import load_search, optimize, save_outputs
+
+    check_input(args.spec, "SPEC", (".yaml", ".yml"))
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
+    out = Path(args.out)
+    check_output_dir(out, "--out")
+    search = load_search(args.spec)
+    if args.scheduler is not None:
+        client = connect(args.scheduler)
+
+        def mapper(func: Any, xs: Any) -> Any:
+            return client.gather(client.map(func, list(xs), pure=False))
+
+        try:
+            result, history = optimize(search, mapper)
+        finally:
+            client.close()
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            result, history = optimize(search, lambda func, xs: list(pool.map(func, xs)))
+    info = save_outputs(search, result, history, out)
+    (out / "optimize.json").write_text(json.dumps(info, indent=2) + "\n")
+    shown = ", ".join(f"{k} = {v:.4g}" for k, v in info["best"].items())
+    print(f"optimize ({search.kind}): best {shown}: objective {info['best_objective']:.4g} "
+          f"(the base design: {info['base_objective']:.4g}) after {info['evaluations']} designs")
+    print(f"wrote {out}/best_rover.yaml, history.parquet, convergence.png, optimize.json")
     return 0
 
 

@@ -19,7 +19,7 @@ import pytest
 from rocker_bogie_sim.cli import main
 from rocker_bogie_sim.sweep.engine import run_sweep
 from rocker_bogie_sim.sweep.run import run_batch
-from rocker_bogie_sim.sweep.spec import METRICS, load_spec
+from rocker_bogie_sim.sweep.spec import METRICS, SweepError, load_spec
 
 from ..conftest import REPO, VENV
 
@@ -248,3 +248,23 @@ def test_a_dask_cluster_gives_the_local_rows_bit_for_bit_and_survives_a_lost_wor
             except ProcessLookupError:
                 pass
             proc.wait(timeout=30)
+
+
+def test_optimize_keeps_the_best_design_as_a_rover_yaml_that_loads(tmp_path):
+    from rocker_bogie_sim.physics.params import load_params
+    from rocker_bogie_sim.sweep.optimize import load_search, optimize, save_outputs
+
+    text = ("terrain: {kind: step, start_m: 0.8}\nduration_s: 1.0\nsample_hz: 20\naxes:\n"
+            "  geometry.pivot_K[1]: {range: [0.04, 0.14]}\n"
+            "objective: {kind: largest_step, heights_m: [0.02], maxiter: 1, popsize: 3, seed: 1}\n")
+    search = load_search(write_spec(tmp_path, text))
+    result, history = optimize(search, lambda f, xs: list(map(f, xs)))
+    assert len(history) >= 3 and result.fun == min(f for _, f in history)
+    info = save_outputs(search, result, history, tmp_path / "out")
+    best = load_params(tmp_path / "out" / "best_rover.yaml")
+    assert best.geometry.K[1] == pytest.approx(info["best"]["geometry.pivot_K[1]"], abs=0.0)
+    assert 0.04 <= best.geometry.K[1] <= 0.14
+    assert pq.read_table(tmp_path / "out" / "history.parquet").num_rows == len(history)
+    bad = write_spec(tmp_path, text.replace("{range: [0.04, 0.14]}", "{values: [0.05]}"), "bad.yaml")
+    with pytest.raises(SweepError, match="optimize needs range"):
+        load_search(bad)
