@@ -219,3 +219,24 @@ def test_fixed_step_stepper_at_1khz_follows_the_adaptive_run(flat_model):
     travelled = ref.state("x_G")[-1] - x0[i]
     assert travelled > 0.3
     assert abs(stepper.x[i] - ref.state("x_G")[-1]) < 0.01 * travelled
+
+
+def test_rock_under_the_front_left_wheel_works_the_differential_while_driving():
+    # Driving straight over a 5 cm rock under the left wheels: the differential turns (+d), the
+    # body rolls left side up, every wheel stays loaded after the start; the same rock under the
+    # right wheels mirrors the differential and the roll.
+    runs = {}
+    for side, y in (("L", 0.25), ("R", -0.25)):
+        model = build_model3d(P3, parse_terrain25d(f"rock:x=1.0,y={y},height=0.05,radius=0.3"))
+        runs[side] = run_spatial(model, inputs3d(V), 5.0, start_state3d(model, 0.0))
+        assert not runs[side].error
+    left, right = runs["L"], runs["R"]
+    d = left.state("delta")
+    k = int(np.argmax(d))
+    assert d[k] > 0.02
+    assert left.rpy()[k, 0] > 0.0
+    after_start = left.t > 0.1
+    for w in WHEELS3D:
+        assert np.min(left.probe(f"N_{w}")[after_start]) > 1.0
+    assert np.allclose(right.state("delta"), -d, atol=1e-5)
+    assert np.allclose(right.rpy()[:, 0], -left.rpy()[:, 0], atol=1e-5)
