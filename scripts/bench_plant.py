@@ -14,7 +14,6 @@ publication) and the overruns the plant counted. Run it inside a loopback-only n
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import subprocess
 import sys
@@ -116,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
               f"p99 jitter {'<' if share < 1.0 else '>='} 2 ms")
     print(f"  delivery jitter at a subscriber (joint_states inter-arrival - 10 ms): p50 "
           f"{np.percentile(jitter, 50):.3f} ms, p99 {np.percentile(jitter, 99):.3f} ms ({len(gaps)} intervals)")
-    timed = [st for st in ticks if math.isfinite(st.command_delay_p99_ms)]
+    timed = [st for st in ticks if st.command_delay_p99_ms > 0.0]  # 0: no command in the period
     if timed:
         d50 = [st.command_delay_p50_ms for st in timed]
         d99 = [st.command_delay_p99_ms for st in timed]

@@ -20,7 +20,7 @@ float64 tick_jitter_p99_ms
 uint64 ticks
 uint64 ticks_late_2ms
 # Command delay over the last status period (sim backend): simulated time from a wheel_voltages
-# command's arrival to the physics step it acts from, in ms (p50, p99); nan when no command came
+# command's arrival to the physics step it acts from, in ms (p50, p99); 0 when no command came
 # (and always with a hardware backend, which sends at its own rate). Added at the end: older bags,
 # which carry their own definition, stay readable.
 float64 command_delay_p50_ms

@@ -12,7 +12,8 @@ boundary at or after the command's arrival on the paced clock, and the command a
 it waits less than one physics period instead of up to a tick. That delay (simulated time between
 the arrival and the step it acts from) is measured for every command and reported per status
 window (``command_delay_p50_ms``, ``command_delay_p99_ms``); a hardware backend gets its command at
-the next tick (it sends at its own rate) and reports no delay (nan).
+the next tick (it sends at its own rate) and reports 0, as does a window without commands (not nan:
+a status message then still equals itself).
 A watchdog holds every motor at 0 V when commands stop for ``command_timeout_s``; malformed
 commands are rejected whole, counted and warned about at a limited rate. A backend fault holds
 every wheel at 0 V and clears only when the feedback is back and :meth:`PlantCore.reset_fault` is

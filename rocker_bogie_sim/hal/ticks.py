@@ -30,7 +30,7 @@ class TickStats:
         self.overruns = 0
         self.p50_ms = self.p99_ms = 0.0
         self._jitter_ms: list[float] = []
-        self.command_p50_ms = self.command_p99_ms = math.nan  # nan: no command timed in the last window
+        self.command_p50_ms = self.command_p99_ms = 0.0  # 0: no command timed in the last window
         self.commands_timed = 0
         self._command_ms: list[float] = []
         self._last_s: float | None = None
@@ -74,7 +74,7 @@ class TickStats:
         self.p50_ms, self.p99_ms = _percentiles(jitter)
         delays = sorted(self._command_ms)
         self._command_ms = []
-        self.command_p50_ms, self.command_p99_ms = _percentiles(delays) if delays else (math.nan, math.nan)
+        self.command_p50_ms, self.command_p99_ms = _percentiles(delays) if delays else (0.0, 0.0)
         return rtf
 
 

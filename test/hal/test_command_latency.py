@@ -57,7 +57,7 @@ def test_every_delay_is_under_one_physics_period_and_the_status_reports_it(param
     try:
         core.tick(0.0)
         _, fields = core.status(1.0)
-        assert math.isnan(fields["command_delay_p99_ms"])  # no command yet
+        assert fields["command_delay_p99_ms"] == 0.0  # no command yet
         arrivals = np.sort(rng.uniform(0.0, 0.5, 200))
         tick = 0.0
         delays = []

@@ -3,8 +3,6 @@ reached the physics less than one physics period after it arrived."""
 
 from __future__ import annotations
 
-import math
-
 import pytest
 
 from .test_plant_node import PLANT, Harness, start_plant
@@ -22,10 +20,10 @@ def test_the_command_delay_is_reported_and_under_one_physics_period(physics_rate
     h.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
     try:
         assert h.spin_until(lambda: bool(h.status), 30.0), "no plant_status"
-        assert math.isnan(h.status[-1].command_delay_p99_ms)  # no command yet
+        assert h.status[-1].command_delay_p99_ms == 0.0  # no command yet
         n0 = len(h.status)
         assert h.spin_until(lambda: len(h.status) >= n0 + 3, 10.0, every=lambda: h.send([6.0, 6.0, 6.0]))
-        timed = [s for s in h.status[n0 + 1:] if math.isfinite(s.command_delay_p99_ms)]
+        timed = [s for s in h.status[n0 + 1:] if s.commands_accepted > 0]
         assert timed and all(0.0 <= s.command_delay_p50_ms <= s.command_delay_p99_ms < 1000.0 / physics_rate_hz
                              for s in timed)
         values = {kv.key: kv.value for kv in diags[-1].status[0].values}

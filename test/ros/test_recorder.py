@@ -172,7 +172,9 @@ def test_round_trip_every_message_in_order_with_the_same_values(tmp_path, harnes
     rec = start_recorder(bag, "--split-duration", "1")
     plant = start_plant()
     try:
-        harness.drive(3.0)
+        # 4 s: the recorder's subscriptions may match the plant's publishers a second or two after the test's
+        # own (the plant has a dozen publishers to discover); 150 aligned messages are still there.
+        harness.drive(4.0)
         assert any(harness.got[t] for t in STREAMS), plant.output
     finally:
         assert plant.stop() == 0, plant.output
