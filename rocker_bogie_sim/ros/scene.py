@@ -64,14 +64,19 @@ class ScenePublisher:
         self.pub_contacts = node.create_publisher(MarkerArray, "contact_markers", qos)
         self._next_markers_s = -1.0
         self._tf_msgs: dict[str, Any] = {}  # the last tick's messages, refilled (publish serialises them at once)
+        self.latched: list[Any] = []  # published once: transient local keeps the message for late joiners
         if link_tf:
-            node.create_publisher(String, "robot_description", LATCHED).publish(String(data=scene.urdf))
+            self._latch(node, String, "robot_description", String(data=scene.urdf))
             if TFMessage is not None:
                 static = [transform_msg(t, stamp) for t in scene.static_transforms()]
-                node.create_publisher(TFMessage, "/tf_static", LATCHED).publish(TFMessage(transforms=static))
+                self._latch(node, TFMessage, "/tf_static", TFMessage(transforms=static))
         if terrain is not None:
-            node.create_publisher(MarkerArray, "terrain_markers", LATCHED).publish(
-                self._terrain(terrain, x_start_m, stamp))
+            self._latch(node, MarkerArray, "terrain_markers", self._terrain(terrain, x_start_m, stamp))
+
+    def _latch(self, node: Node, msg_type: Any, topic: str, msg: Any) -> None:
+        pub = node.create_publisher(msg_type, topic, LATCHED)
+        pub.publish(msg)
+        self.latched.append(pub)
 
     def publish(self, stamp: Any, out: PlantOutputs, now_s: float) -> None:
         if self.pub_tf is not None:
