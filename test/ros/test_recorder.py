@@ -311,7 +311,12 @@ def test_benchmark_short_run_loses_nothing(tmp_path):
                         "--keep", str(tmp_path)], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "no drops, every message in the bag in order" in p.stdout, p.stdout
-    assert "published    5000" in p.stdout or "published    4999" in p.stdout, p.stdout
+    import re
+
+    rows = re.findall(r"^\s*(/\w+)\s+published\s+(\d+) \(.*\), in the bag\s+(\d+)$", p.stdout, re.M)
+    assert {t for t, _, _ in rows} >= {"/joint_states", "/odom", "/plant_status"}, p.stdout
+    for topic, published, kept in rows:  # how many a loaded machine publishes varies; the bag keeps them all
+        assert int(published) > 0 and kept == published, (topic, p.stdout)
 
 
 @pytest.mark.parametrize(("args", "match"), [
