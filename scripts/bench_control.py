@@ -57,14 +57,16 @@ def with_mu(p: RoverParams, mu: float) -> RoverParams:
     return dataclasses.replace(p, ground=dataclasses.replace(p.ground, friction_coefficient=mu))
 
 
-def maps(p: RoverParams, quick: bool, workers: int) -> dict:
-    heights = [0.04, 0.1, 0.16] if quick else [round(0.02 * k, 2) for k in range(1, 11)]
-    mus = list(TABLE_MUS) if quick else [round(0.3 + 0.1 * k, 1) for k in range(8)]
-    out: dict = {}
-    for kind in ("step", "ditch"):
+def maps(p: RoverParams, quick: bool, workers: int, kinds: list[str], stride_m: float, oracle_too: bool,
+         results: dict, path: Path) -> dict:
+    heights = [0.04, 0.1, 0.16] if quick else [round(stride_m * k, 2) for k in range(1, round(0.2 / stride_m) + 1)]
+    mus = list(TABLE_MUS)
+    out: dict = results.setdefault("maps", {})
+    for kind in kinds:
         t0 = time.perf_counter()
         res = law_climb_maps(p, kind, heights, mus, MAP_LAWS, SPEED, LIMIT_V, workers=workers)
-        oracle = law_climb_maps(p, kind, heights, mus, ("traction",), SPEED, LIMIT_V, workers=workers, oracle=True)
+        oracle = law_climb_maps(p, kind, heights, mus, ("traction",), SPEED, LIMIT_V, workers=workers,
+                                oracle=True) if oracle_too else None
         out[kind] = {"heights_m": heights, "frictions": mus, "wall_s": time.perf_counter() - t0, "laws": {}}
         for law, cmap in res.items():
             save_climb_map(cmap, IMG / f"control_climbmap_{kind}_{law}.png",
@@ -74,15 +76,17 @@ def maps(p: RoverParams, quick: bool, workers: int) -> dict:
                 "crossed": sorted((c.height_m, c.friction) for c in cmap.cells if c.outcome == "crossed"),
                 "outcomes": {f"{c.height_m:g}@{c.friction:g}": c.outcome + (f" ({c.wheel})" if c.wheel else "")
                              for c in cmap.cells}}
-        oc = oracle["traction"]
-        out[kind]["laws"]["traction_oracle"] = {
-            "largest_m": {f"{mu:g}": largest_crossed_m(oc, mu) for mu in mus},
-            "crossed": sorted((c.height_m, c.friction) for c in oc.cells if c.outcome == "crossed")}
         for law in MAP_LAWS:
             print(f"{kind} {law:<9} largest crossed (m) at mu " +
                   ", ".join(f"{mu:g}: {out[kind]['laws'][law]['largest_m'][f'{mu:g}']}" for mu in mus), flush=True)
-        same = out[kind]["laws"]["traction"]["crossed"] == out[kind]["laws"]["traction_oracle"]["crossed"]
-        print(f"{kind} traction with the estimator and with the true angles cross the same cells: {same}")
+        if oracle is not None:
+            oc = oracle["traction"]
+            out[kind]["laws"]["traction_oracle"] = {
+                "largest_m": {f"{mu:g}": largest_crossed_m(oc, mu) for mu in mus},
+                "crossed": sorted((c.height_m, c.friction) for c in oc.cells if c.outcome == "crossed")}
+            same = out[kind]["laws"]["traction"]["crossed"] == out[kind]["laws"]["traction_oracle"]["crossed"]
+            print(f"{kind} traction with the estimator and with the true angles cross the same cells: {same}")
+        path.write_text(json.dumps(results, indent=1) + "\n")  # each kind as it is done
     return out
 
 
@@ -176,7 +180,7 @@ def figures(results: dict) -> None:
     fig.tight_layout()
     fig.savefig(IMG / "control_energy.png", dpi=110)
     plt.close(fig)
-    for kind, m in results["maps"].items():
+    for kind, m in results.get("maps", {}).items():
         fig, ax = plt.subplots(figsize=(6, 3.6))
         for law, colour in (("open", "#bdbdbd"), ("traction", "#4daf4a"), ("climb", "#984ea3")):
             lg = m["laws"][law]["largest_m"]
@@ -194,9 +198,12 @@ def figures(results: dict) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help="a 3 x 3 map instead of 10 x 8 (a smoke run)")
+    ap.add_argument("--quick", action="store_true", help="3 heights instead of 10 (a smoke run)")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--only", choices=("maps", "efficiency", "estimator"), help="one part (results merged)")
+    ap.add_argument("--kinds", default="step,ditch", help="the maps' obstacles (default step,ditch)")
+    ap.add_argument("--stride", type=float, default=0.02, help="the maps' height step, from it to 0.2 m (default 0.02)")
+    ap.add_argument("--no-oracle-map", action="store_true", help="skip traction --oracle on the maps")
     args = ap.parse_args()
     IMG.mkdir(parents=True, exist_ok=True)
     OUT.mkdir(parents=True, exist_ok=True)
@@ -209,9 +216,10 @@ def main() -> int:
     if args.only in (None, "estimator"):
         results["estimator"] = estimator(p)
     if args.only in (None, "maps"):
-        results["maps"] = maps(p, args.quick, args.workers)
+        results["maps"] = maps(p, args.quick, args.workers, args.kinds.split(","), args.stride,
+                               not args.no_oracle_map, results, path)
     path.write_text(json.dumps(results, indent=1) + "\n")
-    if "maps" in results and "efficiency" in results:
+    if "efficiency" in results:
         figures(results)
     print(f"wrote {path} and docs/img/control_*.png in {time.perf_counter() - t0:.0f} s")
     return 0

@@ -145,8 +145,7 @@ def _drive_over_step(mode: str, sim_seconds: float, goal_x_m: float) -> float:
 
     from .test_plant_node import Harness, start_plant
 
-    plant = start_plant("terrain:=step:height=0.12,start=0.798", "physics_rate_hz:=4000", "voltage_limit:=24.0",
-                        "real_time_factor:=2.0")
+    plant = start_plant("terrain:=step:height=0.12,start=0.798", "physics_rate_hz:=4000", "voltage_limit:=24.0")
     ctrl = start_controller(f"mode:={mode}", "voltage_limit:=24.0")
     h = Harness()
     try:
@@ -171,7 +170,9 @@ def _drive_over_step(mode: str, sim_seconds: float, goal_x_m: float) -> float:
 
         assert h.spin_until(lambda: len(h.odom) > 0 and len(volts) > 0, 60.0, every=drive), "no controller output"
         t0 = stamp()
-        h.spin_until(lambda: stamp() - t0 > sim_seconds or x_rear() > goal_x_m, sim_seconds + 30.0, every=drive)
+        # Simulated time: on a loaded machine the plant may run slower than the wall clock.
+        h.spin_until(lambda: stamp() - t0 > sim_seconds or x_rear() > goal_x_m, 3.0 * sim_seconds + 30.0,
+                     every=drive)
         assert ctrl.poll() is None and plant.poll() is None
         return x_rear()
     finally:
