@@ -12,11 +12,9 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 
 from ..errors import RockerBogieError
-from ..physics.climb import WHEEL_KEYS, climb
-from ..physics.climbmap import KINDS, Cell, ClimbMap, obstacle
+from ..physics.climbmap import Cell, ClimbMap, check_axes, obstacle, run_cells
 from ..physics.params import RoverParams
 from ..physics.simulate import held_wheel, stall_time
 from .laws import LAWS, make_law
@@ -56,57 +54,20 @@ def _cell(args: tuple[RoverParams, str, float, float, str, float, float, float, 
     return run_law_cell(*args)
 
 
-def _limit(args: tuple[RoverParams, float, str]) -> tuple[float, str, float | None]:
-    params, height, wheel = args
-    return height, wheel, climb(params, height, wheel).min_friction
-
-
 def law_climb_maps(params: RoverParams, kind: str, heights_m: Sequence[float], frictions: Sequence[float],
                    laws: Sequence[str], speed_m_s: float, voltage_limit_v: float, width_m: float = 0.4,
                    workers: int = 1, oracle: bool = False,
                    progress: Callable[[int, int], None] | None = None) -> dict[str, ClimbMap]:
     """A climb map per law (cells on a pool of ``workers`` processes), each with the quasi-static limits."""
-    if kind not in KINDS:
-        raise RockerBogieError(f"unknown climb-map terrain '{kind}': use one of {', '.join(KINDS)}")
+    check_axes(params, kind, heights_m)
     for law in laws:
         if law not in LAWS:
             raise RockerBogieError(f"--control '{law}' is unknown: use one of {', '.join(LAWS)}")
     if not (math.isfinite(speed_m_s) and 0.0 < speed_m_s <= 2.0):
         raise RockerBogieError(f"speed {speed_m_s} m/s is out of range: use 0 < speed <= 2")
-    r = params.wheel_radius_m
-    for h in heights_m:
-        if not (math.isfinite(h) and 0.0 < h <= 2.5 * r):
-            raise RockerBogieError(f"height {h} m is out of range: use 0 < height <= {2.5 * r:g} m (2.5 r)")
     jobs = [(params, kind, float(h), float(mu), law, float(speed_m_s), float(voltage_limit_v), float(width_m),
              oracle) for law in laws for h in heights_m for mu in frictions]
-    limit_jobs = [(params, float(h), w) for h in heights_m for w in WHEEL_KEYS]
-    total, done = len(jobs) + len(limit_jobs), 0
-    cells: list[Cell] = []
-    rows: list[tuple[float, str, float | None]] = []
-
-    def tick() -> None:
-        nonlocal done
-        done += 1
-        if progress is not None:
-            progress(done, total)
-
-    if workers <= 1:
-        for job in jobs:
-            cells.append(_cell(job))
-            tick()
-        for lj in limit_jobs:
-            rows.append(_limit(lj))
-            tick()
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for cell in pool.map(_cell, jobs):
-                cells.append(cell)
-                tick()
-            for row in pool.map(_limit, limit_jobs):
-                rows.append(row)
-                tick()
-    limits = {w: tuple(mu for h0 in heights_m for (h, ww, mu) in rows if ww == w and h == float(h0))
-              for w in WHEEL_KEYS}
+    cells, limits = run_cells(_cell, jobs, params, heights_m, workers, progress)
     n = len(heights_m) * len(frictions)
     return {law: ClimbMap(kind=kind, voltage_v=float(voltage_limit_v), width_m=float(width_m),
                           heights_m=tuple(float(h) for h in heights_m), frictions=tuple(float(m) for m in frictions),

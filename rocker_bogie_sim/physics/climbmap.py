@@ -23,6 +23,7 @@ import math
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -141,23 +142,21 @@ class ClimbMap:
     limits: dict[str, tuple[float | None, ...]]  # wheel -> quasi-static min friction per height
 
 
-def climb_map(params: RoverParams, kind: str, heights_m: Sequence[float], frictions: Sequence[float],
-              voltage_v: float, width_m: float = 0.4, workers: int = 1,
-              progress: Callable[[int, int], None] | None = None) -> ClimbMap:
-    """Every cell (in a pool of ``workers`` processes) and the quasi-static limits per wheel."""
+def check_axes(params: RoverParams, kind: str, heights_m: Sequence[float]) -> None:
+    """The terrain kind and the heights of a climb map, each refused in one line."""
     if kind not in KINDS:
         raise RockerBogieError(f"unknown climb-map terrain '{kind}': use one of {', '.join(KINDS)}")
     r = params.wheel_radius_m
     for h in heights_m:
         if not (math.isfinite(h) and 0.0 < h <= 2.5 * r):
             raise RockerBogieError(f"height {h} m is out of range: use 0 < height <= {2.5 * r:g} m (2.5 r)")
-    if not (math.isfinite(voltage_v) and 0.0 < voltage_v <= 48.0):
-        raise RockerBogieError(f"voltage {voltage_v} V is out of range: use 0 < voltage <= 48")
-    if not (math.isfinite(width_m) and 2.0 * r < width_m <= 5.0):
-        raise RockerBogieError(f"ditch width {width_m} m is out of range: use {2 * r:g} < width <= 5")
-    run_duration_s(params, voltage_v, 1.0)  # refuses a voltage that does not move the rover
-    jobs = [(params, kind, float(h), float(mu), float(voltage_v), float(width_m)) for h in heights_m
-            for mu in frictions]
+
+
+def run_cells(cell: Callable[[Any], Cell], jobs: Sequence[Any], params: RoverParams, heights_m: Sequence[float],
+              workers: int = 1, progress: Callable[[int, int], None] | None = None
+              ) -> tuple[list[Cell], dict[str, tuple[float | None, ...]]]:
+    """``cell`` of every job (in a pool of ``workers`` processes), then the quasi-static limit of every
+    wheel per height; ``progress(done, total)`` after each."""
     limit_jobs = [(params, float(h), w) for h in heights_m for w in WHEEL_KEYS]
     total = len(jobs) + len(limit_jobs)
     done = 0
@@ -172,21 +171,38 @@ def climb_map(params: RoverParams, kind: str, heights_m: Sequence[float], fricti
 
     if workers <= 1:
         for job in jobs:
-            cells.append(_run_cell_args(job))
+            cells.append(cell(job))
             tick()
         for lj in limit_jobs:
             limit_rows.append(_limit_args(lj))
             tick()
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            for cell in pool.map(_run_cell_args, jobs):
-                cells.append(cell)
+            for c in pool.map(cell, jobs):
+                cells.append(c)
                 tick()
             for row in pool.map(_limit_args, limit_jobs):
                 limit_rows.append(row)
                 tick()
     limits = {w: tuple(mu for h0 in heights_m for (h, ww, mu) in limit_rows if ww == w and h == float(h0))
               for w in WHEEL_KEYS}
+    return cells, limits
+
+
+def climb_map(params: RoverParams, kind: str, heights_m: Sequence[float], frictions: Sequence[float],
+              voltage_v: float, width_m: float = 0.4, workers: int = 1,
+              progress: Callable[[int, int], None] | None = None) -> ClimbMap:
+    """Every cell (in a pool of ``workers`` processes) and the quasi-static limits per wheel."""
+    check_axes(params, kind, heights_m)
+    r = params.wheel_radius_m
+    if not (math.isfinite(voltage_v) and 0.0 < voltage_v <= 48.0):
+        raise RockerBogieError(f"voltage {voltage_v} V is out of range: use 0 < voltage <= 48")
+    if not (math.isfinite(width_m) and 2.0 * r < width_m <= 5.0):
+        raise RockerBogieError(f"ditch width {width_m} m is out of range: use {2 * r:g} < width <= 5")
+    run_duration_s(params, voltage_v, 1.0)  # refuses a voltage that does not move the rover
+    jobs = [(params, kind, float(h), float(mu), float(voltage_v), float(width_m)) for h in heights_m
+            for mu in frictions]
+    cells, limits = run_cells(_run_cell_args, jobs, params, heights_m, workers, progress)
     return ClimbMap(kind=kind, voltage_v=float(voltage_v), width_m=float(width_m),
                     heights_m=tuple(float(h) for h in heights_m), frictions=tuple(float(m) for m in frictions),
                     cells=tuple(cells), limits=limits)
