@@ -202,7 +202,8 @@ def _pair(tree: Mapping[str, Any], path: str) -> tuple[float, float]:
     return _in_range(path, value[0], f"{path}[0]"), _in_range(path, value[1], f"{path}[1]")
 
 
-def _check_keys(tree: Mapping[str, Any], path: str, allowed: set[str]) -> None:
+def check_keys(tree: Mapping[str, Any], path: str, allowed: set[str]) -> None:
+    """Refuse a field name that is not text or not in ``allowed``, naming it and what is allowed."""
     where = f"'{path}'" if path else "the top level"
     for key in tree:
         if not isinstance(key, str):
@@ -221,21 +222,21 @@ def params_from_dict(tree: Mapping[str, Any]) -> RoverParams:
     """Build and validate :class:`RoverParams` from a parsed YAML mapping."""
     if not isinstance(tree, Mapping):
         raise ConfigError("rover config must be a mapping of sections (geometry, wheel, body, ...)")
-    _check_keys(tree, "", {"geometry", "wheel", "body", "joint_limits", "gravity_m_s2", "motor", "wheel_dynamics",
+    check_keys(tree, "", {"geometry", "wheel", "body", "joint_limits", "gravity_m_s2", "motor", "wheel_dynamics",
                            "links", "ground", "can"})
     for section in ("geometry", "wheel", "body", "joint_limits", "motor", "wheel_dynamics", "links", "ground"):
         sub = _get(tree, section)
         if not isinstance(sub, Mapping):
             raise ConfigError(f"config field '{section}' must be a mapping")
-    _check_keys(tree["geometry"], "geometry", set(_GEOMETRY_KEYS))
-    _check_keys(tree["wheel"], "wheel", {"radius_m"})
-    _check_keys(tree["body"], "body", {"mass_kg", "pitch_inertia_kg_m2"})
-    _check_keys(tree["joint_limits"], "joint_limits", {"rocker_rad", "bogie_rad"})
+    check_keys(tree["geometry"], "geometry", set(_GEOMETRY_KEYS))
+    check_keys(tree["wheel"], "wheel", {"radius_m"})
+    check_keys(tree["body"], "body", {"mass_kg", "pitch_inertia_kg_m2"})
+    check_keys(tree["joint_limits"], "joint_limits", {"rocker_rad", "bogie_rad"})
 
-    _check_keys(tree["motor"], "motor", set(MotorParams.__dataclass_fields__))
-    _check_keys(tree["ground"], "ground", set(GroundParams.__dataclass_fields__))
-    _check_keys(tree["links"], "links", set(LinkParams.__dataclass_fields__))
-    _check_keys(tree["wheel_dynamics"], "wheel_dynamics", {"inertia_kg_m2"})
+    check_keys(tree["motor"], "motor", set(MotorParams.__dataclass_fields__))
+    check_keys(tree["ground"], "ground", set(GroundParams.__dataclass_fields__))
+    check_keys(tree["links"], "links", set(LinkParams.__dataclass_fields__))
+    check_keys(tree["wheel_dynamics"], "wheel_dynamics", {"inertia_kg_m2"})
     part = _get(tree, "motor.part")
     if not isinstance(part, str) or not 0 < len(part) <= MAX_TEXT_CHARS:
         raise ConfigError(f"config field 'motor.part' must be text of 1 ... {MAX_TEXT_CHARS} characters, "
@@ -280,7 +281,7 @@ def _can_params(tree: Mapping[str, Any]) -> CanParams:
         return CanParams()
     if not isinstance(tree["can"], Mapping):
         raise ConfigError("config field 'can' must be a mapping")
-    _check_keys(tree["can"], "can", set(CanParams.__dataclass_fields__))
+    check_keys(tree["can"], "can", set(CanParams.__dataclass_fields__))
     defaults = CanParams()
     values: dict[str, Any] = {k: _number(tree, f"can.{k}") if k in tree["can"] else getattr(defaults, k)
                               for k in CanParams.__dataclass_fields__ if k != "odrive_control"}

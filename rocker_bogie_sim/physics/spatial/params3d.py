@@ -17,7 +17,7 @@ from typing import Any
 
 from ...errors import ConfigError
 from ..loader import clip, load_yaml, show
-from ..params import RoverParams, config_file, load_params
+from ..params import RoverParams, check_keys, config_file, load_params
 
 SIDES = ("L", "R")
 """Left (+Y) and right (-Y) side."""
@@ -117,23 +117,12 @@ def _number(tree: Mapping[str, Any], path: str) -> float:
     return float(node)
 
 
-def _check_keys(tree: Mapping[str, Any], path: str, allowed: set[str]) -> None:
-    where = f"'{path}'" if path else "the top level"
-    for key in tree:
-        if not isinstance(key, str):
-            raise ConfigError(f"config field name {show(key)} in {where} must be text")
-    unknown = sorted(set(tree) - allowed)
-    if unknown:
-        raise ConfigError(f"unknown config field '{(path + '.') if path else ''}{clip(unknown[0])}' in {where}; "
-                          f"allowed: {', '.join(sorted(allowed))}")
-
-
 def params3d_from_dict(tree: Any, base_dir: Path, planar: RoverParams | None = None) -> Rover3DParams:
     """Build and validate :class:`Rover3DParams` from a parsed mapping; ``planar:`` is read relative
     to ``base_dir`` unless ``planar`` (the planar parameters) is given."""
     if not isinstance(tree, Mapping):
         raise ConfigError("rover3d config must be a mapping of sections (planar, track_width_m, body, ...)")
-    _check_keys(tree, "", {"planar", "track_width_m", *_SECTIONS})
+    check_keys(tree, "", {"planar", "track_width_m", *_SECTIONS})
     if "planar" not in tree:
         raise ConfigError("missing config field 'planar'")
     ref = tree["planar"]
@@ -152,7 +141,7 @@ def params3d_from_dict(tree: Any, base_dir: Path, planar: RoverParams | None = N
             raise ConfigError(f"missing config field '{section}'")
         if not isinstance(tree[section], Mapping):
             raise ConfigError(f"config field '{section}' must be a mapping")
-        _check_keys(tree[section], section, set(cls.__dataclass_fields__))
+        check_keys(tree[section], section, set(cls.__dataclass_fields__))
         values[section] = cls(**{k: _number(tree, f"{section}.{k}") for k in cls.__dataclass_fields__})
     params = Rover3DParams(planar=planar, track_width_m=_number(tree, "track_width_m"), **values)
     validate3d(params)
