@@ -52,7 +52,7 @@ import numpy as np
 
 from .bondgraph.codegen import Assign, CompiledModel, ModelSpec, generate
 from .bondgraph.core import BondGraph
-from .bondgraph.native import NativeModel, build_native, c_source
+from .bondgraph.native import EngineChoice, NativeModel, build_native, c_source
 from .motor import reflected_inertia_kg_m2
 from .params import WHEELS, RoverParams
 from .terrain import Terrain, flat
@@ -166,7 +166,7 @@ def terrain_segments(terrain: Terrain) -> np.ndarray:
 
 
 @dataclass
-class RoverModel:
+class RoverModel(EngineChoice):
     """The compiled rover model and the indices a simulator needs.
 
     ``rhs`` is the C engine when a C compiler is available (``engine == "c"``), else the
@@ -177,21 +177,6 @@ class RoverModel:
     terrain: Terrain
     compiled: CompiledModel
     native: NativeModel | None = None
-
-    @property
-    def engine(self) -> str:
-        return "c" if self.native is not None else "python"
-
-    @property
-    def rhs(self) -> Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None], None]:
-        return self.native.rhs if self.native is not None else self.compiled.rhs
-
-    @property
-    def states(self) -> list[str]:
-        return self.compiled.states
-
-    def index(self, state: str) -> int:
-        return self.compiled.states.index(state)
 
 
 def build_graph(params: RoverParams) -> BondGraph:

@@ -40,13 +40,13 @@ import shutil
 import subprocess
 import tempfile
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from .codegen import Assign
+from .codegen import Assign, CompiledModel
 
 _P = ctypes.c_void_p
 METHODS = {"rodas4": 0, "rodas3": 1}
@@ -522,3 +522,26 @@ def build_native(source: str, terrain_segments: np.ndarray, parameters: Sequence
         except OSError:
             pass
     return NativeModel(lib, terrain_segments, parameters)
+
+
+class EngineChoice:
+    """A compiled model's equations: the C engine (``native``) when a compiler works, else the generated
+    Python (``compiled``); both from the same assignment sequence. Mixed into the models' dataclasses."""
+
+    compiled: CompiledModel
+    native: NativeModel | None
+
+    @property
+    def engine(self) -> str:
+        return "c" if self.native is not None else "python"
+
+    @property
+    def rhs(self) -> Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None], None]:
+        return self.native.rhs if self.native is not None else self.compiled.rhs
+
+    @property
+    def states(self) -> list[str]:
+        return self.compiled.states
+
+    def index(self, state: str) -> int:
+        return self.compiled.states.index(state)

@@ -55,11 +55,9 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..bondgraph.codegen import Assign, CompiledModel, ModelSpec, generate
 from ..bondgraph.core import BondGraph
-from ..bondgraph.native import NativeModel, build_native, c_source
+from ..bondgraph.native import EngineChoice, NativeModel, build_native, c_source
 from ..motor import reflected_inertia_kg_m2
 from .kinematics3d import WHEELS3D
 from .native25d import terrain25d_c
@@ -82,28 +80,13 @@ def _r(v: float) -> str:
 
 
 @dataclass
-class SpatialModel:
+class SpatialModel(EngineChoice):
     """The compiled spatial model; ``rhs`` is the C engine when a compiler works."""
 
     params: Rover3DParams
     terrain: Terrain25D
     compiled: CompiledModel
     native: NativeModel | None = None
-
-    @property
-    def engine(self) -> str:
-        return "c" if self.native is not None else "python"
-
-    @property
-    def rhs(self) -> Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None], None]:
-        return self.native.rhs if self.native is not None else self.compiled.rhs
-
-    @property
-    def states(self) -> list[str]:
-        return self.compiled.states
-
-    def index(self, state: str) -> int:
-        return self.compiled.states.index(state)
 
 
 def _columns(wheel: str) -> list[str]:
