@@ -20,11 +20,7 @@ def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None
                                     "figures. Rerunning with the same SPEC and --out resumes: finished runs are "
                                     "skipped. See docs/sweep.md.")
     sw.add_argument("spec", metavar="SPEC", help="the sweep's YAML file")
-    where = sw.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None, metavar="N",
-                       help="local processes (default: the number of cores)")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="a Dask distributed scheduler, tcp://HOST:PORT, instead of local processes")
+    _add_engine(sw)
     sw.add_argument("--out", metavar="DIR", default="out/sweep", help="output folder (default: out/sweep)")
     sw.add_argument("--limit", type=int, default=None, metavar="N",
                     help="run only the first N points of the design (the same rows as the full sweep's first N)")
@@ -37,26 +33,40 @@ def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None
                                     "Writes DIR/best_rover.yaml, DIR/history.parquet, DIR/convergence.png and "
                                     "DIR/optimize.json. See docs/sweep.md.")
     op.add_argument("spec", metavar="SPEC", help="the search's YAML file")
-    where = op.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None, metavar="N",
-                       help="local processes (default: the number of cores)")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="a Dask distributed scheduler, tcp://HOST:PORT")
+    _add_engine(op)
     op.add_argument("--out", metavar="DIR", default="out/optimize", help="output folder (default: out/optimize)")
     op.set_defaults(func=cmd_optimize)
 
 
-def cmd_sweep(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+def _add_engine(parser: argparse.ArgumentParser) -> None:
+    """--workers N or --scheduler ADDRESS: where the runs go."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="local processes (default: the number of cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="a Dask distributed scheduler, tcp://HOST:PORT, instead of local processes")
 
-    from ..sweep.engine import check_scheduler, run_sweep, summary
-    from ..sweep.figures import save_figures
-    from ..sweep.spec import load_spec
+
+def _checked_paths(args: argparse.Namespace) -> Path:
+    """The SPEC file, the scheduler's address and the output folder, each refused in one line before any run."""
+    from ..sweep.engine import check_scheduler
 
     check_input(args.spec, "SPEC", (".yaml", ".yml"))
     if args.scheduler is not None:
         check_scheduler(args.scheduler)
     out = Path(args.out)
     check_output_dir(out, "--out")
+    return out
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from ..sweep.engine import run_sweep, summary
+    from ..sweep.figures import save_figures
+    from ..sweep.spec import load_spec
+
+    out = _checked_paths(args)
     spec = load_spec(args.spec)
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     total = len(spec.points()) if args.limit is None else min(args.limit, len(spec.points()))
@@ -97,14 +107,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_optimize(args: argparse.Namespace) -> int:
-    from ..sweep.engine import check_scheduler, connect
+    from ..sweep.engine import connect
     from ..sweep.optimize import load_search, optimize, save_outputs
 
-    check_input(args.spec, "SPEC", (".yaml", ".yml"))
-    if args.scheduler is not None:
-        check_scheduler(args.scheduler)
-    out = Path(args.out)
-    check_output_dir(out, "--out")
+    out = _checked_paths(args)
     search = load_search(args.spec)
     if args.scheduler is not None:
         client = connect(args.scheduler)
