@@ -21,7 +21,7 @@ from ..physics.events import Event
 from ..physics.guards import Guard
 from ..physics.params import WHEEL_NAMES, WHEELS, RoverParams
 from ..physics.plant import SimPlant
-from ..physics.simulate import _check, _tables, detect_events
+from ..physics.simulate import detect_events, result_tables, state_problem
 from ..physics.terrain import Terrain
 from .estimate import ContactAngleEstimator
 from .laws import Law
@@ -109,7 +109,7 @@ def run_closed_loop(params: RoverParams, terrain: Terrain, law: Law, duration_s:
         modes.append(law.mode)
         plant.set_voltages(list(u))
         plant.advance_to((k + 1) * period, max_steps=10 ** 7)
-        error = _check(model, plant.t, plant.stepper.x, plant.u)
+        error = state_problem(model, plant.t, plant.stepper.x, plant.u)
         if error:
             break
         k += 1
@@ -118,7 +118,7 @@ def run_closed_loop(params: RoverParams, terrain: Terrain, law: Law, duration_s:
     end = k + 1
     volts[:, k] = volts[:, k - 1] if k else 0.0
     modes = (modes + [law.mode] * end)[:end]
-    traj, extra = _tables(model, ts[:end], xs[:end].T, prs[:end])
+    traj, extra = result_tables(model, ts[:end], xs[:end].T, prs[:end])
     return ClosedLoopResult(traj=traj, extra=extra, volts=volts[:, :end], estimate_rad=est[:, :end],
                             truth_rad=truth[:, :end], modes=modes, law=law.name, oracle=oracle, error=error,
                             events=detect_events(traj, extra) + stop_events)

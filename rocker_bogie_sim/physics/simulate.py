@@ -162,10 +162,10 @@ def _record(model: RoverModel, ts: np.ndarray, xs: np.ndarray, us: np.ndarray) -
     dx = np.empty(len(c.states))
     for k in range(n):
         model.rhs(float(ts[k]), np.ascontiguousarray(xs[:, k]), np.ascontiguousarray(us[:, k]), dx, probes[k])
-    return _tables(model, ts, xs, probes)
+    return result_tables(model, ts, xs, probes)
 
 
-def _tables(model: RoverModel, ts: np.ndarray, xs: np.ndarray, probes: np.ndarray) -> tuple[dict, dict]:
+def result_tables(model: RoverModel, ts: np.ndarray, xs: np.ndarray, probes: np.ndarray) -> tuple[dict, dict]:
     """Trajectory columns and probe series from states (n_states x n) and probes (n x n_probes)."""
     c = model.compiled
     p = model.params
@@ -195,7 +195,8 @@ def _tables(model: RoverModel, ts: np.ndarray, xs: np.ndarray, probes: np.ndarra
     return {k: traj[k] for k in COLUMNS}, extra
 
 
-def _check(model: RoverModel, t: float, x: np.ndarray, u: np.ndarray) -> str:
+def state_problem(model: RoverModel, t: float, x: np.ndarray, u: np.ndarray) -> str:
+    """Why the state at ``t`` cannot go on (a non-finite state, an impossible pose), or "" when it can."""
     if not np.all(np.isfinite(x)):
         bad = [s for s, v in zip(model.states, x, strict=True) if not math.isfinite(v)]
         return f"numerical blow-up at t = {t:.4f} s: state {', '.join(bad)} is not finite"
@@ -308,7 +309,7 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
             u, n_ok = np.zeros(n_u), 0
             for j in range(1, sol.y.shape[1]):
                 u[:3] = volts(float(ts[k + j]))
-                error = _check(model, float(ts[k + j]), sol.y[:, j], u)
+                error = state_problem(model, float(ts[k + j]), sol.y[:, j], u)
                 if error:
                     break
                 xs[k + j] = sol.y[:, j]
@@ -321,7 +322,7 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
             u = np.zeros(n_u)
             j = k + 1 + n_ok
             u[:3] = volts(float(ts[j]))
-            error = _check(model, float(ts[j]), xs[j], u) or f"numerical blow-up at t = {ts[j]:.4f} s"
+            error = state_problem(model, float(ts[j]), xs[j], u) or f"numerical blow-up at t = {ts[j]:.4f} s"
         elif status != 0:
             error = f"integrator failed at t = {io[2]:.4f} s: step size too small"
         k += n_ok
@@ -333,7 +334,7 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
         if progress is not None:
             progress(float(ts[k]))
     m = k + 1
-    traj, extra = _tables(model, ts[:m], xs[:m].T, pr[:m])
+    traj, extra = result_tables(model, ts[:m], xs[:m].T, pr[:m])
     return RunResult(traj=traj, extra=extra, error=error, rhs_calls=int(stats[2]) + extra_calls,
                      events=detect_events(traj, extra) + stop_events, fallback_chunks=fallback, method=method,
                      steps=int(stats[0]), rejected=int(stats[1]), jacobians=int(stats[3]))
@@ -412,7 +413,7 @@ def _run_lsoda(model: RoverModel, volts: Callable[[float], np.ndarray], x0: np.n
         n_ok = 0
         for k in range(1, sol.y.shape[1]):
             u[:3] = volts(float(sol.t[k]))
-            error = _check(model, float(sol.t[k]), sol.y[:, k], u)
+            error = state_problem(model, float(sol.t[k]), sol.y[:, k], u)
             if error:
                 break
             n_ok = k
@@ -430,7 +431,7 @@ def _run_lsoda(model: RoverModel, volts: Callable[[float], np.ndarray], x0: np.n
         if progress is not None:
             progress(t)
     ts = np.array(ts_all)
-    traj, extra = _tables(model, ts, np.array(xs_all).T, np.concatenate(pr_all))
+    traj, extra = result_tables(model, ts, np.array(xs_all).T, np.concatenate(pr_all))
     return RunResult(traj=traj, extra=extra, error=error, rhs_calls=calls[0],
                      events=detect_events(traj, extra) + stop_events, fallback_chunks=fallback_chunks[0],
                      method="lsoda")
@@ -477,7 +478,7 @@ def run_stepper(params: RoverParams, terrain: Terrain, voltage_v: float, duratio
         batch = min(sample_every, n - k)
         stepper.advance(batch, u)
         k += batch
-        error = _check(model, stepper.t, stepper.x, u)
+        error = state_problem(model, stepper.t, stepper.x, u)
         if error:
             break
         ts.append(stepper.t)
