@@ -89,9 +89,39 @@ class _Rover:
         self._gap = terrain.gap_function(self.r)
         self._ka = tuple(float(c) for c in self.v["K-A"])
         self._kb = tuple(float(c) for c in self.v["K-B"])
+        self._arm_m = max(math.hypot(*self._ka), math.hypot(*self._kb))
 
     def gap(self, p: np.ndarray) -> float:
         return self._gap(float(p[0]), float(p[1]))
+
+    def bogie_clears(self, K: np.ndarray, rho: float) -> bool:
+        """Whether :meth:`bogie_on_pivot`'s clearance is >= 0, refined only when the grid cannot tell.
+
+        A rim clearance changes by at most the arm |K - wheel| per radian of bogie angle (the distance
+        to the ground is 1-Lipschitz), so no angle beats the best grid point by more than that arm times
+        half the grid's spacing: a best grid value below minus that bound is a clear no.
+        """
+        grid, _, cs = self._bogie_grid(K, rho)
+        best = float(cs.max())
+        if best >= 0.0:
+            return True
+        if best + self._arm_m * 0.5 * float(grid[1] - grid[0]) + 1e-9 < 0.0:
+            return False
+        return self.bogie_on_pivot(K, rho)[1] >= 0.0
+
+    def _bogie_grid(self, K: np.ndarray, rho: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The bogie angles of the grid, gap_A - gap_B and min(gap_A, gap_B) at each."""
+        lo, hi = rho + self.beta_lim[0], rho + self.beta_lim[1]
+        kx, ky = float(K[0]), float(K[1])
+        (ax, ay), (bx, by) = self._ka, self._kb
+        grid = np.linspace(lo, hi, _BOGIE_GRID)
+        # cos and sin one by one: numpy's array loops can differ from its scalar ones in the last bit
+        c = np.array([np.cos(float(x)) for x in grid])
+        s = np.array([np.sin(float(x)) for x in grid])
+        ga = self.t.gaps(np.concatenate([kx + (c * ax - s * ay), kx + (c * bx - s * by)]),
+                         np.concatenate([ky + (s * ax + c * ay), ky + (s * bx + c * by)]), self.r)
+        g = ga.reshape(2, -1).T
+        return grid, g[:, 0] - g[:, 1], g.min(axis=1)
 
     def bogie_on_pivot(self, K: np.ndarray, rho: float) -> tuple[float, float]:
         """Bogie angle psi about a fixed pivot K that maximises the smaller rim clearance of A and B.
@@ -99,7 +129,6 @@ class _Rover:
         At rest both clearances are zero; with K too high the bogie takes the angle that keeps
         both wheels as low as possible (equal clearance), or rests on a stop. Returns (psi, clearance).
         """
-        lo, hi = rho + self.beta_lim[0], rho + self.beta_lim[1]
 
         kx, ky = float(K[0]), float(K[1])
         (ax, ay), (bx, by), gap = self._ka, self._kb, self._gap
@@ -116,15 +145,7 @@ class _Rover:
             ga, gb = gaps(psi)
             return ga - gb
 
-        grid = np.linspace(lo, hi, _BOGIE_GRID)
-        # cos and sin one by one: numpy's array loops can differ from its scalar ones in the last bit
-        c = np.array([np.cos(float(x)) for x in grid])
-        s = np.array([np.sin(float(x)) for x in grid])
-        ga = self.t.gaps(np.concatenate([kx + (c * ax - s * ay), kx + (c * bx - s * by)]),
-                         np.concatenate([ky + (s * ax + c * ay), ky + (s * bx + c * by)]), self.r)
-        g = ga.reshape(2, -1).T
-        fs = g[:, 0] - g[:, 1]
-        cs = g.min(axis=1)
+        grid, fs, cs = self._bogie_grid(K, rho)
         i = int(np.argmax(cs))
         candidates = [(float(cs[i]), float(grid[i]))]
         # The maximum of min(gA, gB) sits where the two clearances cross (f changes sign) or at
@@ -140,23 +161,28 @@ class _Rover:
         best_clearance, best_psi = max(candidates)
         return best_psi, best_clearance
 
-    def _lowest_rho(self, clearance: Callable[[float], float]) -> float | None:
+    def _lowest_rho(self, clearance: Callable[[float], float],
+                    clears: Callable[[float], bool] | None = None) -> float | None:
         """Lowest rocker angle within the limits at which ``clearance(rho)`` reaches zero.
 
         Returns the lower limit if the clearance is already >= 0 there, None if it never is.
+        ``clears(rho)``: the same as ``clearance(rho) >= 0``, cheaper (for the grid).
         """
         lo, hi = self.rho_lim
         grid = np.linspace(lo, hi, 29)
-        values = [clearance(float(x)) for x in grid]
-        if values[0] >= 0.0:
-            return lo
-        first = next((i for i, v in enumerate(values) if v >= 0.0), None)
+        test = clears or (lambda r: clearance(r) >= 0.0)
+        # The grid from the lowest angle up, stopping at the first point that clears (the points above it
+        # are never looked at).
+        first = next((i for i, x in enumerate(grid) if test(float(x))), None)
         if first is None:
             return None
+        if first == 0:
+            return lo
         return float(brentq(clearance, grid[first - 1], grid[first], xtol=_XTOL))
 
     def settle_from_rear(self, C: np.ndarray, allow_rear_hanging: bool) -> Settled | None:
-        rho = self._lowest_rho(lambda r: self.bogie_on_pivot(C + rot(r) @ self.v["C-K"], r)[1])
+        rho = self._lowest_rho(lambda r: self.bogie_on_pivot(C + rot(r) @ self.v["C-K"], r)[1],
+                               lambda r: self.bogie_clears(C + rot(r) @ self.v["C-K"], r))
         if rho is None:
             return self._rear_hanging(C) if allow_rear_hanging else None
         psi, _ = self.bogie_on_pivot(C + rot(rho) @ self.v["C-K"], rho)

@@ -27,8 +27,8 @@ from .guards import CHECK_INTERVAL_S, Guard
 from .motor import reflected_inertia_kg_m2
 from .params import WHEELS, RoverParams
 from .rover_model import RoverModel, build_model, initial_state
-from .settle import settle
-from .statics import solve_statics
+from .settle import Settled, settle
+from .statics import MU_MAX, solve_statics
 from .terrain import Terrain
 
 COLUMNS = ("t", "x_A", "y_A", "x_B", "y_B", "x_C", "y_C", "x_G", "y_G", "v_G", "rho", "beta", "phi",
@@ -80,10 +80,31 @@ def start_state(model: RoverModel, x_rear_m: float) -> np.ndarray:
     """At rest, settled at ``x_rear_m``, each wheel sunk to its static load (no initial drop)."""
     p = model.params
     s = settle(p, model.terrain, x_rear_m)
-    forces = solve_statics(p, s)
-    loads = [forces.normal_n[w] or 0.0 for w in WHEELS]
-    sink = float(np.mean(loads)) / p.ground.stiffness_n_per_m
+    sink = total_normal_load_n(p, s) / 3.0 / p.ground.stiffness_n_per_m
     return initial_state(model, s.points, s.pose.rho, s.pose.psi, sink_m=sink)
+
+
+SAME_ANGLE_RAD = 1e-9
+"""Contact angles closer than this count as one (:func:`total_normal_load_n`)."""
+
+
+def total_normal_load_n(params: RoverParams, settled: Settled) -> float:
+    """The sum of the wheels' normal forces at rest in a settled pose (N).
+
+    When all three wheels touch with the same contact angle a (level ground, a uniform slope: the
+    start of most runs) the force balance along the common normal gives it in closed form,
+    sum N = m g cos a, whatever the distribution; otherwise the optimal-traction statics (two linear
+    programs) decide (a wheel off the ground, an obstacle, no equilibrium: 0). "The same": within
+    :data:`SAME_ANGLE_RAD` (a settled bogie wheel on level ground sits at about 1e-11 rad), which
+    moves the sum by about that fraction of the tangential forces (1e-11 N), 1e-16 m of sink.
+    """
+    angles = [settled.contacts[w].angle_rad for w in WHEELS]
+    a = sum(angles) / 3.0
+    if all(settled.in_contact.values()) and max(angles) - min(angles) <= SAME_ANGLE_RAD \
+            and abs(math.tan(a)) <= MU_MAX:
+        return params.weight_n * math.cos(a)
+    forces = solve_statics(params, settled)
+    return sum(forces.normal_n[w] or 0.0 for w in WHEELS)
 
 
 class Stepper:
@@ -284,23 +305,38 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
     model.rhs(0.0, np.ascontiguousarray(x0), u0, np.empty(n), pr[0])
     cols, pat, geo, pen = _native_indices(model)
     code = NATIVE_METHODS[method]
-    io = np.zeros(3)
+    io = np.zeros(4)
     stats = np.zeros(7, dtype=np.int64)
     atol = state_atol(model)
     x = np.array(x0, dtype=float)
     per_chunk = max(1, round(CHUNK_S * sample_hz))
+    # The chunks' ends (sample indices) and call budgets. One C call runs the chunks up to the next
+    # guard check (or one chunk when progress is reported): the same steps as a call per chunk.
+    bounds = [*range(per_chunk, n_samp, per_chunk), n_samp]
+    budgets_all = np.array([int(NATIVE_CHUNK_CALL_BUDGET * max(float(ts[b] - ts[a]), 1.0 / sample_hz) / CHUNK_S)
+                            for a, b in zip([0, *bounds[:-1]], bounds, strict=True)], dtype=np.int64)
     k, error, fallback, extra_calls = 0, "", 0, 0
     guard, stop_events, checked = Guard.of(model), [], 0
     check_every = max(1, round(CHECK_INTERVAL_S * sample_hz))
     while k < n_samp and not error:
-        k1 = min(n_samp, k + per_chunk)
-        t_end = float(ts[k1])
-        budget = int(NATIVE_CHUNK_CALL_BUDGET * max(t_end - ts[k], 1.0 / sample_hz) / CHUNK_S)
-        x_start, io_start = x.copy(), io.copy()
-        n_ok = native.ros(code, io, x, t_end, u_tab, u_t, ts[k + 1:k1 + 1], xs[k + 1:k1 + 1], pr[k + 1:k1 + 1], rtol,
-                          atol, max_step_s, cols, pat, geo, pen, MAX_PENETRATION_M, budget, stats)
+        first = min(k // per_chunk, len(bounds) - 1)  # k is a chunk's start
+        last = first
+        if progress is None:  # up to the chunk after which the guard checks
+            while last < len(bounds) - 1 and bounds[last] - checked < check_every:
+                last += 1
+        k1 = bounds[last]
+        io[3] = 0.0
+        n_ok = native.ros_chunks(code, io, x, ts[np.array(bounds[first:last + 1])], u_tab, u_t, ts[k + 1:k1 + 1],
+                                 xs[k + 1:k1 + 1], pr[k + 1:k1 + 1], rtol, atol, max_step_s, cols, pat, geo, pen,
+                                 MAX_PENETRATION_M, budgets_all[first:last + 1], stats)
         status = int(stats[5])
         if status == 4:
+            # The samples before the chunk over its budget are good; that chunk starts at its first sample's
+            # predecessor, the state the integrator had landed on there.
+            k += int(io[3])
+            k1 = min(n_samp, k + per_chunk)
+            t_end = float(ts[k1])
+            x_start = xs[k].copy()
             # Chattering contacts can make the adaptive steps crawl: this chunk is integrated
             # with the fixed-step semi-implicit stepper at a fine step, as the LSODA path does.
             sol = _stepper_chunk(model, volts, x_start, ts[k:k1 + 1], FALLBACK_DT_S)
@@ -316,7 +352,6 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
                 model.rhs(float(ts[k + j]), np.ascontiguousarray(xs[k + j]), u, np.empty(n), pr[k + j])
                 n_ok = j
             x = sol.y[:, -1].copy()
-            io[:] = io_start
             io[0], io[1] = t_end, 0.0
         elif status in (1, 2):
             u = np.zeros(n_u)

@@ -149,3 +149,20 @@ def test_hanging_wheel_carries_nothing():
 def test_non_finite_load_is_rejected():
     with pytest.raises(ValueError, match="fx must be finite"):
         solve_statics(PARAMS, settle(PARAMS, flat(), 0.0), fx_n=float("nan"))
+
+
+@pytest.mark.parametrize("terrain", [flat(), slope(12.0, -5.0), slope(-20.0, -5.0), step(0.1, 0.3)],
+                         ids=["flat", "uphill", "downhill", "against-a-step"])
+def test_total_normal_load_matches_the_statics(terrain):
+    """The start state's sink uses sum N: m g cos(slope) in closed form where all wheels share one angle,
+    the linear programs elsewhere; both equal the statics' sum of normal forces."""
+    from rocker_bogie_sim.physics.simulate import total_normal_load_n
+
+    p = load_params()
+    s = settle(p, terrain, 0.0)
+    forces = solve_statics(p, s)
+    expected = sum(forces.normal_n[w] or 0.0 for w in WHEELS)
+    assert total_normal_load_n(p, s) == pytest.approx(expected, rel=1e-9)
+    angles = [s.contacts[w].angle_rad for w in WHEELS]
+    if max(angles) - min(angles) < 1e-9:  # the closed form: m g cos a
+        assert expected == pytest.approx(p.weight_n * math.cos(angles[0]), rel=1e-9)

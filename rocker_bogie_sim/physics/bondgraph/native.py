@@ -325,6 +325,10 @@ def _load(library: str) -> ctypes.CDLL:
                             ctypes.c_double, _P, ctypes.c_double, _P, ctypes.c_int, _P, _P, _P,
                             ctypes.c_int, ctypes.c_double, ctypes.c_long, _P, _P, _P, ctypes.c_int]
     lib.rbs_ros.restype = ctypes.c_int
+    lib.rbs_ros_chunks.argtypes = [ctypes.c_int, _P, _P, _P, ctypes.c_int, _P, _P, ctypes.c_int, _P, ctypes.c_int, _P,
+                                   _P, ctypes.c_double, _P, ctypes.c_double, _P, ctypes.c_int, _P, _P, _P,
+                                   ctypes.c_int, ctypes.c_double, _P, _P, _P, _P, ctypes.c_int]
+    lib.rbs_ros_chunks.restype = ctypes.c_int
     return lib
 
 
@@ -341,6 +345,7 @@ class NativeModel:
         self._rhs = self._lib.rbs_rhs
         self._steps = self._lib.rbs_steps
         self._ros = self._lib.rbs_ros
+        self._ros_chunks = self._lib.rbs_ros_chunks
         self.terrain = np.ascontiguousarray(terrain_segments, dtype=float)
         self._t_ptr = self.terrain.ctypes.data
         self._n_seg = len(self.terrain) // 7
@@ -401,6 +406,24 @@ class NativeModel:
                          ts.ctypes.data, len(ts), xs.ctypes.data, pr.ctypes.data, rtol, atol.ctypes.data, h_max,
                          cols.ctypes.data, len(cols), pat.ctypes.data, geo_dep.ctypes.data, pen.ctypes.data, len(pen),
                          max_pen, budget, stats.ctypes.data, self._p_ptr, self._t_ptr, self._n_seg)
+
+    def ros_chunks(self, method: int, io: np.ndarray, x: np.ndarray, ends: np.ndarray, u_tab: np.ndarray,
+                   u_t: np.ndarray, ts: np.ndarray, xs: np.ndarray, pr: np.ndarray, rtol: float, atol: np.ndarray,
+                   h_max: float, cols: np.ndarray, pat: np.ndarray, geo_dep: np.ndarray, pen: np.ndarray,
+                   max_pen: float, budgets: np.ndarray, stats: np.ndarray) -> int:
+        """:meth:`ros` through several chunks in one call (``rbs_ros_chunks``): the same steps as one
+        :meth:`ros` call per chunk, without the round trips.
+
+        ``ends`` (float64): the chunks' end times, increasing; ``budgets`` (int64): the rhs calls each
+        may spend; ``io`` = [t, proposed step, time of a failure, out: the index in ``ts`` of the first
+        sample of the last chunk begun] (float64, 4). A chunk over its budget stops the call with
+        status 4 (``stats[5]``); the samples before ``io[3]`` are the good ones.
+        """
+        return self._ros_chunks(method, io.ctypes.data, x.ctypes.data, ends.ctypes.data, len(ends),
+                                u_tab.ctypes.data, u_t.ctypes.data, len(u_t), ts.ctypes.data, len(ts),
+                                xs.ctypes.data, pr.ctypes.data, rtol, atol.ctypes.data, h_max, cols.ctypes.data,
+                                len(cols), pat.ctypes.data, geo_dep.ctypes.data, pen.ctypes.data, len(pen), max_pen,
+                                budgets.ctypes.data, stats.ctypes.data, self._p_ptr, self._t_ptr, self._n_seg)
 
 
 def jacobian_structure(ordered: list[Assign], states: list[str]) -> tuple[np.ndarray, np.ndarray]:

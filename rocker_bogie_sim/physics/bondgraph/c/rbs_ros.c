@@ -182,12 +182,17 @@ static void rbs_hermite(double t0, double h, const double* y0, const double* f0,
 
 /* stats: [0] steps accepted, [1] rejected, [2] rhs calls, [3] Jacobians, [4] LU factorisations,
  *        [5] status (0 ok, 1 not finite, 2 penetration, 3 step too small, 4 call budget), [6] samples written
- * io: [0] t (in/out), [1] h (in: proposed, out: next), [2] time of the failure
+ * io: [0] t (in/out), [1] h (in: proposed, out: next), [2] time of the failure, [3] out: the first sample
+ *     of the last chunk begun
+ * The run goes through the chunks ending at ends[0..n_e-1] (increasing, the last one the end), landing
+ * on each end as if each chunk were a call of its own (the same steps); chunk e may spend budgets[e]
+ * rhs calls (over it: status 4; the chunk is to be integrated otherwise from the sample before io[3]).
  * Samples at ts[0..n_s-1] (ts increasing, > t) are written to xs (n_s x N) and pr (n_s x NPR). */
-int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab, const double* u_t, int n_ut,
-            const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,
-            const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
-            long budget, long* stats, const double* P, const double* Tseg, int nT) {
+int rbs_ros_chunks(int method, double* io, double* x, const double* ends, int n_e, const double* u_tab, const double* u_t,
+                   int n_ut, const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol,
+                   double h_max, const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen,
+                   int n_pen, double max_pen, const long* budgets, long* stats, const double* P, const double* Tseg,
+                   int nT) {
     rbs_tab tab;
     if (rbs_tableau(method, &tab) != 0) return -1;
     rbs_ctx c = {P, Tseg, nT, u_tab, u_t, n_ut, 0, {0}, 0};
@@ -202,17 +207,28 @@ int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab
     int k_s = 0, status = 0, reject_last = 0, jac_age = 1;  /* accepted steps since the Jacobian */
     long acc = 0, rej = 0, njac = 0, nlu = 0;
     double h_lu = -1.0;
+    int e = 0, k_chunk = 0;  /* the chunk, and the first sample of it */
+    double t_end = ends[0];
+    long calls0 = 0;
     rbs_fg(&c, t, x, f0, geo, 0);
     if (h <= 0.0) h = 1e-6;
     while (k_s < n_s && status == 0) {
-        if (c.calls > budget) { status = 4; break; }
+        if (e < n_e - 1 && ts[k_s] > t_end) {
+            /* chunk e done (its last sample written): the next one starts as a call of its own would,
+             * with f, the call count and the step state anew */
+            t_end = ends[++e]; k_chunk = k_s; calls0 = c.calls;
+            rbs_fg(&c, t, x, f0, geo, 0);
+            jac_age = 1; reject_last = 0; h_lu = -1.0;
+        }
+        if (c.calls - calls0 > budgets[e]) { status = 4; break; }
         double rem = t_end - t;
-        if (rem <= 1e-14 * fmax(1.0, fabs(t_end))) {  /* at the end: samples at t_end */
-            while (k_s < n_s) {
+        if (rem <= 1e-14 * fmax(1.0, fabs(t_end))) {  /* at the chunk's end: its samples left at t_end */
+            while (k_s < n_s && (e == n_e - 1 || ts[k_s] <= t_end)) {
                 memcpy(xs + (long)k_s * RBS_N, x, sizeof f0);
                 k_s++;
             }
-            break;
+            if (e == n_e - 1) break;
+            continue;
         }
         if (h > h_max) h = h_max;
         if (h >= rem || rem - h < 0.01 * h) h = rem;  /* no sliver before the end */
@@ -303,8 +319,20 @@ int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab
     }
     if (status == 1 || status == 2) { /* state at the failure stays in xs[n_ok] */ }
     else if (status != 0) io[2] = t;
-    io[0] = t; io[1] = h;
+    io[0] = t; io[1] = h; io[3] = k_chunk;  /* io has 4 entries here (3 for rbs_ros) */
     stats[0] += acc; stats[1] += rej; stats[2] += c.calls; stats[3] += njac; stats[4] += nlu;
     stats[5] = status; stats[6] = n_ok;
+    return n_ok;
+}
+
+/* One chunk ending at t_end (io: 3 entries). */
+int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab, const double* u_t, int n_ut,
+            const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,
+            const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
+            long budget, long* stats, const double* P, const double* Tseg, int nT) {
+    double io4[4] = {io[0], io[1], io[2], 0.0};
+    int n_ok = rbs_ros_chunks(method, io4, x, &t_end, 1, u_tab, u_t, n_ut, ts, n_s, xs, pr, rtol, atol, h_max, cols,
+                              ncol, pat, geo_dep, pen, n_pen, max_pen, &budget, stats, P, Tseg, nT);
+    io[0] = io4[0]; io[1] = io4[1]; io[2] = io4[2];
     return n_ok;
 }
