@@ -112,11 +112,11 @@ class Store:
         return table.take(keep)
 
 
-def batch_size(spec: SweepSpec, n_todo: int, workers: int) -> int:
-    """Runs per task: about TASK_S of work, and at least TASKS_PER_WORKER tasks per worker."""
+def batch_size(spec: SweepSpec, n_todo: int, workers: int, task_s: float = TASK_S) -> int:
+    """Runs per task: about ``task_s`` of work, and at least TASKS_PER_WORKER tasks per worker."""
     duration = spec.base.duration_s or 10.0
     per_run = max(duration / REAL_TIME_FACTOR, 1e-3)
-    by_time = max(1, round(TASK_S / per_run))
+    by_time = max(1, round(task_s / per_run))
     by_workers = max(1, math.ceil(n_todo / (TASKS_PER_WORKER * max(workers, 1))))
     return max(1, min(by_time, by_workers))
 
@@ -131,9 +131,10 @@ class Outcome:
     done: int  # runs finished in this call
     failed: int  # of them with an error
     skipped: int  # finished before (resumed)
-    wall_s: float
+    wall_s: float  # the whole call, start-up included
     workers: int
     engine: str
+    startup_s: float = 0.0  # of it, starting the local pool this call started (processes, imports, model)
 
 
 def _warm_up(spec: SweepSpec) -> None:
@@ -145,26 +146,101 @@ def _warm_up(spec: SweepSpec) -> None:
     build_model(params_from_dict(dict(spec.base.rover)), flat())
 
 
+PRELOAD = ("numpy", "rocker_bogie_sim.sweep.run", "rocker_bogie_sim.physics.simulate",
+           "rocker_bogie_sim.physics.rover_model", "rocker_bogie_sim.physics.climbmap")
+"""Modules the local pool's fork server imports once: each worker forks with them loaded."""
+LOCAL_TASK_S = 0.25
+"""Target wall time of a local task at the start of a sweep (a local task costs well under a millisecond
+of overhead); later tasks shrink (:func:`guided_batches`), so the workers finish together."""
+
+
+def _ping(delay_s: float) -> int:
+    time.sleep(delay_s)
+    return os.getpid()
+
+
+def _worker_ready(base: Any) -> None:
+    """A worker's warm-up (the pool's initializer): the model loaded from the cache and its integrator's
+    indices built, before the worker takes its first task."""
+    from ..physics.params import params_from_dict
+    from ..physics.rover_model import build_model
+    from ..physics.simulate import _native_indices
+    from ..physics.terrain import flat
+
+    model = build_model(params_from_dict(dict(base.rover)), flat())
+    if model.native is not None:
+        _native_indices(model)
+
+
+class LocalPool:
+    """A local pool of ``workers`` processes (fork server with :data:`PRELOAD`), warmed up on a base.
+
+    ``with LocalPool(n, base) as pool:`` starts the processes and loads the model in each before
+    it returns (``startup_s``), so a sweep given the pool (``run_sweep(..., pool=pool)``) measures
+    runs only; without one, :func:`run_sweep` starts its own.
+    """
+
+    def __init__(self, workers: int, base: Any) -> None:
+        import multiprocessing
+
+        t0 = time.perf_counter()
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(list(PRELOAD))
+        self.workers = workers
+        self.executor = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_ready,
+                                            initargs=(base,))
+        try:
+            # Ready when every process has answered (each answers after its warm-up); the short naps spread
+            # the pings over the processes.
+            pids: set[int] = set()
+            for _ in range(50):
+                pids |= {f.result() for f in [self.executor.submit(_ping, 0.02) for _ in range(workers)]}
+                if len(pids) >= workers:
+                    break
+        except BaseException:
+            self.executor.shutdown(wait=True, cancel_futures=True)
+            raise
+        self.startup_s = time.perf_counter() - t0
+
+    def __enter__(self) -> LocalPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.executor.shutdown(wait=True, cancel_futures=True)
+
+
+def guided_batches(todo: Sequence[tuple[int, dict[str, float]]], first_size: int, workers: int
+                   ) -> Iterator[list[tuple[int, dict[str, float]]]]:
+    """Tasks in the design's order, of ``first_size`` runs at most and shrinking towards the end
+    (each at most the runs left / (2 workers), at least one): the last tasks are short, so no
+    worker idles long while another finishes a big one."""
+    k = 0
+    while k < len(todo):
+        size = max(1, min(first_size, (len(todo) - k) // (2 * max(workers, 1))))
+        yield list(todo[k:k + size])
+        k += size
+
+
 def _local(spec: SweepSpec, tasks: list[list[tuple[int, dict[str, float]]]], workers: int,
-           on_rows: Callable[[list[dict[str, Any]]], None]) -> None:
-    if workers <= 1:
+           on_rows: Callable[[list[dict[str, Any]]], None], pool: LocalPool | None = None) -> None:
+    if workers <= 1 and pool is None:
         for task in tasks:
             on_rows(run_batch(spec.base, task))
         return
-    import multiprocessing
-
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("forkserver"))
+    own = pool is None
+    pool = pool or LocalPool(workers, spec.base)
     try:
         pending: set[Future[list[dict[str, Any]]]] = set()
         queue = list(tasks)
         while queue or pending:
-            while queue and len(pending) < 2 * workers:
-                pending.add(pool.submit(run_batch, spec.base, queue.pop(0)))
+            while queue and len(pending) < 2 * pool.workers:
+                pending.add(pool.executor.submit(run_batch, spec.base, queue.pop(0)))
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for fut in finished:
                 on_rows(fut.result())
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        if own:
+            pool.__exit__()
 
 
 def connect(address: str, timeout_s: float = 10.0) -> Any:
@@ -194,10 +270,13 @@ def _dask(spec: SweepSpec, tasks: list[list[tuple[int, dict[str, float]]]], clie
 
 
 def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, scheduler: str | None = None,
-              limit: int | None = None, progress: Callable[[int, int, int, int], None] | None = None) -> Outcome:
+              limit: int | None = None, progress: Callable[[int, int, int, int], None] | None = None,
+              pool: LocalPool | None = None) -> Outcome:
     """Run the sweep's points (the first ``limit``) not yet in ``out``; see the module docstring.
 
-    ``progress(done, failed, skipped, total)`` after every task."""
+    ``progress(done, failed, skipped, total)`` after every task. ``pool``: a started :class:`LocalPool`
+    to run on (its workers, instead of ``workers``); ``Outcome.startup_s`` is the time the pool this
+    call started took to be ready (0 with ``pool`` or one worker)."""
     points = spec.points()
     if limit is not None:
         points = points[:limit]
@@ -206,13 +285,15 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, scheduler: str | Non
     finished = store.done()
     todo = [(k, p) for k, p in enumerate(points) if k not in finished]
     skipped = len(points) - len(todo)
-    n_workers = workers
+    n_workers = pool.workers if pool is not None else workers
     if client is not None:
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-    size = batch_size(spec, len(todo), n_workers)
-    tasks = list(batches(todo, size))
+        tasks = list(batches(todo, batch_size(spec, len(todo), n_workers)))
+    else:
+        tasks = list(guided_batches(todo, batch_size(spec, len(todo), n_workers, LOCAL_TASK_S), n_workers))
     done, failed = 0, 0
     t0 = time.perf_counter()
+    startup = [0.0]
     if progress is not None:
         progress(0, 0, skipped, len(points))
 
@@ -229,13 +310,17 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, scheduler: str | Non
             _warm_up(spec)
         if client is not None:
             _dask(spec, tasks, client, on_rows)
+        elif pool is None and workers > 1 and todo:
+            with LocalPool(workers, spec.base) as own:
+                startup[0] = own.startup_s
+                _local(spec, tasks, workers, on_rows, own)
         else:
-            _local(spec, tasks, workers, on_rows)
+            _local(spec, tasks, workers, on_rows, pool)
     finally:
         if client is not None:
             client.close()
     return Outcome(done=done, failed=failed, skipped=skipped, wall_s=time.perf_counter() - t0, workers=n_workers,
-                   engine="dask" if client is not None else "local")
+                   engine="dask" if client is not None else "local", startup_s=startup[0])
 
 
 def summary(spec: SweepSpec, table: Any, outcome: Outcome, total: int) -> dict[str, Any]:
@@ -265,7 +350,7 @@ def summary(spec: SweepSpec, table: Any, outcome: Outcome, total: int) -> dict[s
         "run_wall_s": {"mean": sum(walls) / len(walls), "max": max(walls)} if walls else None,
         "run_cpu_s": {"mean": sum(cpus) / len(cpus), "max": max(cpus)} if cpus else None,
         "this_call": {"engine": outcome.engine, "workers": outcome.workers, "runs": outcome.done,
-                      "resumed_from": outcome.skipped, "wall_s": outcome.wall_s,
+                      "resumed_from": outcome.skipped, "wall_s": outcome.wall_s, "startup_s": outcome.startup_s,
                       "runs_per_s": outcome.done / outcome.wall_s if outcome.wall_s > 0 else None},
     }
 
