@@ -77,6 +77,7 @@ def test_climb_table_covers_h_over_r_quarter_to_two():
     (["statics", "--terrain", "bump", "--x-rear", "0"], "unknown terrain kind 'bump'"),
     (["statics", "--terrain", "step:hieght=0.1", "--x-rear", "0"], "no key 'hieght'"),
     (["statics", "--terrain", "step:height=x", "--x-rear", "0"], "height='x' is not a number"),
+    (["statics", "--terrain", "rough:correlation=0.001", "--x-rear", "0"], "correlation=0.001 is out of range"),
     (["statics", "--terrain", "flat", "--x-rear", "nan"], "--x-rear: must be finite"),
     (["statics", "--terrain", "flat", "--x-rear", "0", "--fx", "inf"], "--fx: must be finite"),
     (["statics", "--terrain", "flat"], "--x-rear"),

@@ -9,7 +9,8 @@ normal n = (-sin alpha, cos alpha); the tangent is t = (cos alpha, sin alpha); t
 point is the wheel centre minus r n. A wheel on a vertical face facing +X has alpha = 90 deg.
 
 Spec grammar (CLI and node parameter): ``flat``, ``slope:angle=30,start=1.0`` (deg, m),
-``step:height=0.1,start=1.0``, ``ditch:depth=0.1,width=0.4,start=1.0``, ``profile:PATH.csv``.
+``step:height=0.1,start=1.0``, ``ditch:depth=0.1,width=0.4,start=1.0``, ``profile:PATH.csv``,
+``rough:rms=0.02,correlation=0.3,seed=0,length=6`` (m; seeded random ground, :func:`rough`).
 A key may appear once; ``start`` is within +-``START_LIMIT_M``.
 
 Extent: every vertex lies within |x|, |y| <= ``EXTENT_M`` (10 km), and the end rays reach
@@ -338,11 +339,48 @@ def profile(path: str | Path) -> Terrain:
         raise TerrainError(f"terrain profile '{name}': {exc}") from None
 
 
+ROUGH_BEHIND_M = 1.0
+"""A rough profile starts this far behind x = 0 (where a run's rear wheel starts)."""
+MAX_ROUGH_SEGMENTS = 4000
+"""Most segments of a rough profile (the contact's cost grows with them)."""
+
+
+def rough(rms_m: float = 0.02, correlation_m: float = 0.3, seed: int = 0, length_m: float = 6.0) -> Terrain:
+    """Seeded random ground: the section y = 0 of the 2.5D ``rough`` field with the same rms, correlation
+    and seed (:class:`.spatial.terrain25d.Rough`: a Gaussian random field of covariance
+    rms^2 exp(-d^2 / correlation^2), random-phase method), as a polyline from ``ROUGH_BEHIND_M`` behind
+    x = 0 to ``length_m`` ahead, one vertex every correlation / 8 (at least 5 mm); the end segments run
+    on as rays. The same four values always give the same profile."""
+    from .spatial.terrain25d import MAX_SEED, Rough
+
+    def bad(key: str, value: float, allowed: str) -> TerrainError:
+        return TerrainError(f"terrain 'rough': {key}={value:g} is out of range: use {allowed}")
+
+    if not 0.0 < rms_m <= 1.0:
+        raise bad("rms", rms_m, "0 < rms <= 1 (m)")
+    if not 0.01 <= correlation_m <= 100.0:
+        raise bad("correlation", correlation_m, "0.01 <= correlation <= 100 (m)")
+    if not (seed == int(seed) and 0 <= seed <= MAX_SEED):
+        raise bad("seed", seed, f"a whole number 0 ... {MAX_SEED}")
+    if not 0.5 <= length_m <= 1000.0:
+        raise bad("length", length_m, "0.5 <= length <= 1000 (m)")
+    spacing = max(0.005, correlation_m / 8.0)
+    n = math.ceil((length_m + ROUGH_BEHIND_M) / spacing) + 1
+    if n - 1 > MAX_ROUGH_SEGMENTS:
+        raise TerrainError(f"terrain 'rough': length={length_m:g} with correlation={correlation_m:g} makes {n - 1} "
+                           f"segments (one per correlation / 8), at most {MAX_ROUGH_SEGMENTS}: use a shorter length")
+    x = np.linspace(-ROUGH_BEHIND_M, length_m, n)
+    h, _, _ = Rough(float(rms_m), float(correlation_m), int(seed)).evaluate(x, np.zeros(n))
+    return Terrain(np.column_stack([x, h]),
+                   spec=f"rough:rms={rms_m:g},correlation={correlation_m:g},seed={int(seed)},length={length_m:g}")
+
+
 _KINDS: dict[str, dict[str, float]] = {
     "flat": {},
     "slope": {"angle": 30.0, "start": 1.0},
     "step": {"height": 0.1, "start": 1.0},
     "ditch": {"depth": 0.1, "width": 0.4, "start": 1.0},
+    "rough": {"rms": 0.02, "correlation": 0.3, "seed": 0.0, "length": 6.0},
 }
 
 
@@ -384,4 +422,6 @@ def parse_terrain(spec: str) -> Terrain:
         return slope(values["angle"], values["start"])
     if kind == "step":
         return step(values["height"], values["start"])
+    if kind == "rough":
+        return rough(values["rms"], values["correlation"], values["seed"], values["length"])  # type: ignore[arg-type]
     return ditch(values["depth"], values["width"], values["start"])

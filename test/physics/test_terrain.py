@@ -115,7 +115,7 @@ def test_spec_grammar():
 
 
 @pytest.mark.parametrize(("spec", "match"), [
-    ("bump", "unknown terrain kind 'bump'; allowed: flat, slope, step, ditch, profile"),
+    ("bump", "unknown terrain kind 'bump'; allowed: flat, slope, step, ditch, rough, profile"),
     ("slope:angel=30", "terrain 'slope' has no key 'angel'; allowed: angle, start"),
     ("step:height=high", "height='high' is not a number"),
     ("step:height=nan", "must be finite"),
@@ -183,3 +183,34 @@ def test_heights_is_height_vectorised_and_the_extent_is_the_ends_of_the_rays(ter
     assert np.allclose(got.ravel(), [terrain.height(float(x)) for x in xs], rtol=0.0, atol=1e-9)
     with pytest.raises(TerrainError, match="outside the terrain"):
         terrain.height(hi)
+
+
+def test_rough_is_the_section_of_the_spatial_rough_field_and_reproducible():
+    """``rough:`` is the y = 0 section of the 2.5D ``rough`` field with the same rms, correlation and seed;
+    the same spec always gives the same profile, another seed another one."""
+    from rocker_bogie_sim.physics.spatial.terrain25d import parse_terrain25d
+
+    t = parse_terrain("rough:rms=0.03,correlation=0.2,seed=7,length=3")
+    assert t.vertices[0, 0] == -1.0 and t.vertices[-1, 0] == 3.0
+    assert np.all(np.diff(t.vertices[:, 0]) <= 0.2 / 8 + 1e-12)  # a vertex every correlation / 8
+    h, _, _ = parse_terrain25d("rough:rms=0.03,correlation=0.2,seed=7").evaluate(t.vertices[:, 0],
+                                                                               np.zeros(len(t.vertices)))
+    assert np.array_equal(t.vertices[:, 1], h)
+    assert np.array_equal(parse_terrain("rough:rms=0.03,correlation=0.2,seed=7,length=3").vertices, t.vertices)
+    other = parse_terrain("rough:rms=0.03,correlation=0.2,seed=8,length=3")
+    assert not np.array_equal(other.vertices[:, 1], t.vertices[:, 1])
+    # The heights scale with rms (the same modes): twice the rms, twice every height.
+    double = parse_terrain("rough:rms=0.06,correlation=0.2,seed=7,length=3")
+    assert np.allclose(double.vertices[:, 1], 2.0 * t.vertices[:, 1], rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize(("spec", "named"), [
+    ("rough:rms=0", "rms=0 is out of range"), ("rough:rms=2", "rms=2 is out of range"),
+    ("rough:correlation=0.001", "correlation=0.001 is out of range"), ("rough:seed=1.5", "seed=1.5 is out of range"),
+    ("rough:seed=-1", "seed=-1 is out of range"), ("rough:length=0.1", "length=0.1 is out of range"),
+    ("rough:sead=3", "no key 'sead'"), ("rough:rms=x", "rms='x' is not a number"),
+    ("rough:correlation=0.01,length=900", "segments"),
+])
+def test_bad_rough_specs_name_the_field(spec, named):
+    with pytest.raises(TerrainError, match=named.replace("(", r"\(").replace(")", r"\)").replace(".", r"\.")):
+        parse_terrain(spec)
