@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -12,7 +13,7 @@ from typing import Any
 
 from ..errors import RockerBogieError
 from ..paths import check_output_dir
-from ..physics.climbmap import KINDS, climb_map, parse_range
+from ..physics.climbmap import KINDS, check_axes, parse_range, run_duration_s
 from ..physics.params import load_params
 
 CSV_COLUMNS = ("height_m", "friction", "outcome", "wheel", "stall_time_s", "final_x_rear_m", "distance_m", "error")
@@ -47,8 +48,6 @@ def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None
 
 
 def cmd_climbmap(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     out = Path(args.out)
     check_output_dir(out, "--out")
     params = load_params(args.config)
@@ -57,26 +56,22 @@ def cmd_climbmap(args: argparse.Namespace) -> int:
     frictions = parse_range(args.frictions, "--frictions", 0.0, 5.0)
     if not 1 <= args.workers <= 256:
         raise RockerBogieError(f"--workers {args.workers} is out of range: use 1 ... 256")
+    check_axes(params, args.terrain, heights)
+    if not (math.isfinite(args.width) and 2.0 * r < args.width <= 5.0):
+        raise RockerBogieError(f"ditch width {args.width} m is out of range: use {2 * r:g} < width <= 5")
     if args.control is not None:
         if args.voltage is not None:
             raise RockerBogieError("--voltage is the constant-voltage map: with --control give --speed "
                                    "(and --voltage-limit)")
-        return _law_maps(args, params, heights, frictions, out)
+        return _law_maps(args, heights, frictions, out)
     if args.oracle:
         raise RockerBogieError("--oracle needs --control LAWS")
     voltage = params.motor.nominal_voltage_v if args.voltage is None else args.voltage
+    if not (math.isfinite(voltage) and 0.0 < voltage <= 48.0):
+        raise RockerBogieError(f"voltage {voltage} V is out of range: use 0 < voltage <= 48")
+    run_duration_s(params, voltage, 1.0)  # refuses a voltage that does not move the rover
     out.mkdir(parents=True, exist_ok=True)
-    bar = tqdm(total=len(heights) * (len(frictions) + 3), desc=f"climb map ({args.terrain})", unit="run",
-               file=sys.stderr, disable=None)
-
-    def progress(done: int, total: int) -> None:
-        bar.update(done - bar.n)
-
-    try:
-        cmap = climb_map(params, args.terrain, heights, frictions, voltage, width_m=args.width,
-                         workers=args.workers, progress=progress)
-    finally:
-        bar.close()
+    cmap = sweep_map(args, heights, frictions, out, "open", {"voltage_v": float(voltage)})
     _write_csv(cmap, out / "climbmap.csv")
     counts = {o: sum(c.outcome == o for c in cmap.cells) for o in ("crossed", "stalled", "unfinished", "error")}
     summary = {"terrain": cmap.kind, "voltage_v": cmap.voltage_v, "width_m": cmap.width_m,
@@ -93,6 +88,37 @@ def cmd_climbmap(args: argparse.Namespace) -> int:
     return 0
 
 
+def sweep_map(args: argparse.Namespace, heights: list[float], frictions: list[float], out: Path, control: str,
+              drive: dict[str, Any]) -> Any:
+    """One climb map as a sweep (the engine of ``rocker-bogie sweep``: its pool, its resumable rows in
+    ``DIR/.sweep-<digest>``): a grid over the obstacle's height and friction, ``control`` a SPEC law
+    with its ``drive`` fields (voltage_v, or speed_m_s, voltage_limit_v, oracle)."""
+    from tqdm import tqdm
+
+    from ..sweep.engine import Store, run_sweep
+    from ..sweep.figures import climb_map_of
+    from ..sweep.spec import parse_spec
+
+    height_axis = "step_height_m" if args.terrain == "step" else "ditch_depth_m"
+    tree: dict[str, Any] = {"terrain": {"kind": args.terrain, "width_m": float(args.width)}, "duration_s": "auto",
+                            "sample_hz": 100.0, "control": control, "design": {"kind": "grid"},
+                            "axes": {height_axis: {"values": heights}, "friction": {"values": frictions}}, **drive}
+    if args.config is not None:
+        tree["config"] = str(Path(args.config).resolve())
+    spec = parse_spec(tree, Path.cwd())
+    folder = out / f".sweep-{spec.digest}"
+    bar = tqdm(total=len(heights) * len(frictions), desc=f"climb map ({args.terrain}, {control})", unit="run",
+               file=sys.stderr, disable=None)
+    try:
+        run_sweep(spec, folder, workers=args.workers,
+                  progress=lambda done, failed, skipped, total: bar.update(done + skipped - bar.n))
+    finally:
+        bar.close()
+    cmap = climb_map_of(spec, Store(folder, spec).merged().to_pylist())
+    assert cmap is not None
+    return cmap
+
+
 def _write_csv(cmap: Any, path: Path) -> None:
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -103,27 +129,27 @@ def _write_csv(cmap: Any, path: Path) -> None:
                         f"{c.distance_m:.4f}", c.error])
 
 
-def _law_maps(args: argparse.Namespace, params: Any, heights: list[float], frictions: list[float], out: Path) -> int:
-    """``--control``: a closed-loop map per law."""
-    from tqdm import tqdm
-
+def _law_maps(args: argparse.Namespace, heights: list[float], frictions: list[float], out: Path) -> int:
+    """``--control``: a closed-loop map per law, each a sweep."""
     from ..analysis.climbmap_plot import save_climb_map
-    from ..control.climbmap import largest_crossed_m, law_climb_maps
+    from ..control.climbmap import largest_crossed_m
+    from ..control.laws import LAWS
 
     laws = [name.strip() for name in args.control.split(",") if name.strip()]
     if not laws:
         raise RockerBogieError("--control: name at least one law (open, speed, coordinated, traction, climb)")
     if len(set(laws)) != len(laws):
         raise RockerBogieError(f"--control '{args.control}': a law repeats")
+    for law in laws:
+        if law not in LAWS:
+            raise RockerBogieError(f"--control '{law}' is unknown: use one of {', '.join(LAWS)}")
+    if not (math.isfinite(args.speed) and 0.0 < args.speed <= 2.0):
+        raise RockerBogieError(f"speed {args.speed} m/s is out of range: use 0 < speed <= 2")
     out.mkdir(parents=True, exist_ok=True)
-    bar = tqdm(total=len(laws) * len(heights) * len(frictions) + 3 * len(heights), desc=f"climb maps ({args.terrain})",
-               unit="run", file=sys.stderr, disable=None)
-    try:
-        maps = law_climb_maps(params, args.terrain, heights, frictions, laws, args.speed, args.voltage_limit,
-                              width_m=args.width, workers=args.workers, oracle=args.oracle,
-                              progress=lambda done, total: bar.update(done - bar.n))
-    finally:
-        bar.close()
+    drive = {"speed_m_s": float(args.speed), "voltage_limit_v": float(args.voltage_limit), "oracle": bool(args.oracle)}
+    # control/laws.py's open law is the SPEC's feedforward (the SPEC's open is the constant voltage)
+    maps = {law: sweep_map(args, heights, frictions, out, "feedforward" if law == "open" else law, drive)
+            for law in laws}
     summary: dict[str, Any] = {"terrain": args.terrain, "speed_m_s": args.speed, "voltage_limit_v": args.voltage_limit,
                                "oracle": args.oracle, "width_m": args.width, "heights_m": heights,
                                "frictions": frictions, "laws": {}}

@@ -127,6 +127,7 @@ def climb_map_of(spec: SweepSpec, rows: list[dict[str, Any]]) -> Any:
     """A :class:`..physics.climbmap.ClimbMap` of a full grid over friction and the obstacle's height, else None."""
     from ..physics.climb import WHEEL_KEYS, climb
     from ..physics.climbmap import Cell, ClimbMap
+    from .laws import CLOSED_LOOP_LAWS
 
     names = {a.name for a in spec.axes}
     height_axis = {"step": "step_height_m", "ditch": "ditch_depth_m"}.get(spec.base.terrain.kind)
@@ -143,11 +144,15 @@ def climb_map_of(spec: SweepSpec, rows: list[dict[str, Any]]) -> Any:
             r = by[(h, mu)]
             outcome = ("error" if r.get("error") else "crossed" if r.get("crossed") else
                        "stalled" if r.get("stalled") else "unfinished")
-            dist = r.get("distance_m")
-            cells.append(Cell(h, mu, outcome, r.get("stalled_wheel"), None, math.nan,
+            dist, st, x_rear = r.get("distance_m"), r.get("stall_time_s"), r.get("final_x_rear_m")
+            cells.append(Cell(h, mu, outcome, r.get("stalled_wheel"),
+                              float(st) if outcome == "stalled" and st is not None and math.isfinite(st) else None,
+                              float(x_rear) if x_rear is not None else math.nan,
                               float(dist) if dist is not None else math.nan, r.get("error") or ""))
     params = params_from_dict(dict(spec.base.rover))
     limits = {w: tuple(climb(params, h, w).min_friction for h in heights) for w in WHEEL_KEYS}
     t = spec.base.terrain
-    return ClimbMap(kind=t.kind, voltage_v=spec.base.voltage_v or params.motor.nominal_voltage_v, width_m=t.width_m,
+    volts = spec.base.voltage_limit_v if spec.base.control in CLOSED_LOOP_LAWS else \
+        (spec.base.voltage_v or params.motor.nominal_voltage_v)
+    return ClimbMap(kind=t.kind, voltage_v=volts, width_m=t.width_m,
                     heights_m=tuple(heights), frictions=tuple(frictions), cells=tuple(cells), limits=limits)

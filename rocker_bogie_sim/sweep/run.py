@@ -20,14 +20,14 @@ import numpy as np
 
 from ..errors import RockerBogieError
 from ..physics.params import WHEELS, RoverParams, params_from_dict
-from .laws import CONTROL_LAWS
+from .laws import CLOSED_LOOP_LAWS, CONTROL_LAWS
 from .spec import Base, rover_tree
 
 
 def scenario(base: Base, point: Mapping[str, float]) -> tuple[RoverParams, Any, float | None, float, float]:
     """(params, terrain, x the rear wheel must pass to have crossed or None, voltage, duration) of a point."""
     from ..physics.climbmap import APPROACH_M, run_duration_s
-    from ..physics.terrain import ditch, flat, parse_terrain, step
+    from ..physics.terrain import ditch, flat, parse_terrain, rough, step
 
     params = params_from_dict(rover_tree(base, point))
     t = base.terrain
@@ -44,6 +44,9 @@ def scenario(base: Base, point: Mapping[str, float]) -> tuple[RoverParams, Any, 
         goal = start + width + r
     elif t.kind == "flat":
         terrain = flat()
+    elif t.kind == "rough":
+        terrain = rough(point.get("rough_rms_m", t.rms_m), point.get("rough_correlation_m", t.correlation_m),
+                        int(point.get("terrain_seed", t.seed)), t.length_m)
     else:
         terrain = parse_terrain(t.spec)
     voltage = point.get("voltage_v", base.voltage_v if base.voltage_v is not None
@@ -60,7 +63,8 @@ NAN = float("nan")
 
 
 def _failed(error: str) -> dict[str, Any]:
-    return {"crossed": False, "stalled": False, "stalled_wheel": None, "distance_m": NAN, "mean_speed_m_s": NAN,
+    return {"crossed": False, "stalled": False, "stalled_wheel": None, "stall_time_s": NAN, "final_x_rear_m": NAN,
+            "distance_m": NAN, "mean_speed_m_s": NAN,
             "energy_per_m_j": NAN, "peak_current_a": NAN, "peak_slip_m_s": NAN, "min_normal_force_n": NAN,
             "error": error}
 
@@ -71,39 +75,131 @@ def run_point(base: Base, point: Mapping[str, float]) -> dict[str, Any]:
     from ..physics.simulate import held_wheel, run_offline, stall_time
 
     try:
+        if base.model == "spatial":
+            return _run_spatial(base, point)
         params, terrain, goal, voltage, duration = scenario(base, point)
-        model = build_model(params, terrain)
-        drive = CONTROL_LAWS[base.control](params, point, voltage)
-        res = run_offline(params, terrain, drive, duration, x_rear_m=base.x_rear_m, sample_hz=base.sample_hz,
-                          model=model)
-    except RockerBogieError as exc:
+        if base.control in CLOSED_LOOP_LAWS:
+            tr, ex, u, error = _closed_loop(base, point, params, terrain, goal)
+        else:
+            model = build_model(params, terrain)
+            drive = CONTROL_LAWS[base.control](params, point, voltage)
+            res = run_offline(params, terrain, drive, duration, x_rear_m=base.x_rear_m, sample_hz=base.sample_hz,
+                              model=model)
+            tr, ex, error = res.traj, res.extra, res.error
+            t = tr["t"]
+            u = np.array([drive(float(tk)) for tk in t]) if callable(drive) else np.full((len(t), 3), float(drive))
+    except (RockerBogieError, ValueError) as exc:
         return _failed(str(exc))
-    tr, ex = res.traj, res.extra
-    t = tr["t"]
-    dist = float(tr["x_G"][-1] - tr["x_G"][0])
-    dur = float(t[-1] - t[0])
-    # Electrical energy into the motors: the integral of sum u_i i_i (trapezoid over the samples).
-    if callable(drive):
-        u = np.array([drive(float(tk)) for tk in t])
-    else:
-        u = np.full((len(t), 3), float(drive))
-    power = sum(u[:, k] * tr[f"i_{w}"] for k, w in enumerate(WHEELS))
-    energy = float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t))) if len(t) > 1 else 0.0
     st = stall_time(tr)
     held = held_wheel(tr, {w: ex[f"alphaN_{w}"] for w in WHEELS}, st) if st is not None else None
-    crossed = (float(tr["x_C"][-1]) > goal) if goal is not None else (st is None and not res.error)
+    crossed = (float(tr["x_C"][-1]) > goal) if goal is not None else (st is None and not error)
+    return _metrics(tr["t"], tr["x_G"], u, np.array([tr[f"i_{w}"] for w in WHEELS]).T,
+                    np.array([ex[f"slip_{w}"] for w in WHEELS]).T, np.array([tr[f"N_{w}"] for w in WHEELS]).T,
+                    bool(crossed), st, held, float(tr["x_C"][-1]), error)
+
+
+def _metrics(t: np.ndarray, x_g: np.ndarray, u: np.ndarray, i: np.ndarray, slip: np.ndarray, normal: np.ndarray,
+             crossed: bool, stall_s: float | None, held: str | None, final_x_rear_m: float, error: str
+             ) -> dict[str, Any]:
+    """The metrics from the samples: times, the CoM's x, and per motor (columns) voltage, current, slip
+    and normal force; the stall's time (None: no stall) and the rear wheel's final x."""
+    dist = float(x_g[-1] - x_g[0])
+    dur = float(t[-1] - t[0])
+    # Electrical energy into the motors: the integral of sum u_i i_i (trapezoid over the samples).
+    power = np.sum(u * i, axis=1)
+    energy = float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t))) if len(t) > 1 else 0.0
     return {
-        "crossed": bool(crossed and not res.error),
-        "stalled": st is not None,
+        "crossed": bool(crossed and not error),
+        "stalled": stall_s is not None,
         "stalled_wheel": held,
+        "stall_time_s": NAN if stall_s is None else float(stall_s),
+        "final_x_rear_m": final_x_rear_m,
         "distance_m": dist,
         "mean_speed_m_s": dist / dur if dur > 0.0 else NAN,
         "energy_per_m_j": energy / dist if dist > 1e-3 else NAN,
-        "peak_current_a": float(max(np.max(np.abs(tr[f"i_{w}"])) for w in WHEELS)),
-        "peak_slip_m_s": float(max(np.max(np.abs(ex[f"slip_{w}"])) for w in WHEELS)),
-        "min_normal_force_n": float(min(np.min(tr[f"N_{w}"]) for w in WHEELS)),
-        "error": res.error,
+        "peak_current_a": float(np.max(np.abs(i))),
+        "peak_slip_m_s": float(np.max(np.abs(slip))),
+        "min_normal_force_n": float(np.min(normal)),
+        "error": error,
     }
+
+
+def _closed_loop(base: Base, point: Mapping[str, float], params: RoverParams, terrain: Any, goal: float | None
+                 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray, str]:
+    """A closed-loop law's run (as ``climbmap --control``'s cells): ends once the rear wheel has crossed."""
+    from ..control.climbmap import cell_duration_s
+    from ..control.laws import make_law
+    from ..control.offline import run_closed_loop
+
+    speed = point.get("speed_m_s", base.speed_m_s)
+    duration = base.duration_s or 0.0
+    law = CLOSED_LOOP_LAWS[base.control]
+    if base.duration_s is None:
+        assert goal is not None
+        duration = cell_duration_s(law, goal - base.x_rear_m + 0.05, speed)
+    res = run_closed_loop(params, terrain, make_law(law, params, voltage_limit_v=base.voltage_limit_v),
+                          duration, speed, x_rear_m=base.x_rear_m, oracle=base.oracle,
+                          stop=None if goal is None else (lambda s: s["x_C"] > goal + 0.02))
+    return res.traj, res.extra, res.volts.T, res.error
+
+
+_SPATIAL_MODELS: dict[str, Any] = {}
+"""The spatial models this process built, by their parameters and terrain (building one takes seconds;
+the runs of a sweep over inputs, such as the voltage, share it). At most :data:`_SPATIAL_KEEP`."""
+_SPATIAL_KEEP = 4
+
+
+def _spatial_model(params3d: Any, terrain_spec: str) -> Any:
+    """The 3D rover's model of these parameters on this terrain: built once per process and key (a pure
+    function of the two; every run still integrates from its own start)."""
+    from ..physics.spatial.plant3d import build_model3d
+    from ..physics.spatial.terrain25d import parse_terrain25d
+
+    key = repr((params3d, terrain_spec))
+    if key not in _SPATIAL_MODELS:
+        if len(_SPATIAL_MODELS) >= _SPATIAL_KEEP:
+            _SPATIAL_MODELS.pop(next(iter(_SPATIAL_MODELS)))
+        _SPATIAL_MODELS[key] = build_model3d(params3d, parse_terrain25d(terrain_spec))
+    return _SPATIAL_MODELS[key]
+
+
+def _run_spatial(base: Base, point: Mapping[str, float]) -> dict[str, Any]:
+    """The 3D rover (its planar half the point's rover) driven open loop on the terrain's 2.5D form."""
+    import dataclasses
+
+    from ..physics.simulate import stall_time
+    from ..physics.spatial.kinematics3d import WHEELS3D
+    from ..physics.spatial.params3d import load_params3d, validate3d
+    from ..physics.spatial.run3d import inputs3d, run_spatial, start_state3d
+
+    params, terrain, goal, voltage, duration = scenario(base, point)
+    # The 3D rover's own fields (body, links, steering, track) are config/rover3d.yaml's; its planar half
+    # (geometry, wheels, motors, ground) is the point's rover.
+    p3 = dataclasses.replace(load_params3d(), planar=params)
+    validate3d(p3)
+    t = base.terrain
+    if t.kind == "rough":
+        spec = (f"rough:rms={point.get('rough_rms_m', t.rms_m)!r},"
+                f"correlation={point.get('rough_correlation_m', t.correlation_m)!r},"
+                f"seed={int(point.get('terrain_seed', t.seed))}")
+    else:
+        spec = t.spec if t.kind == "spec" else terrain.spec  # step, ditch, flat: extruded across y
+    model = _spatial_model(p3, spec)
+    if model.native is None:
+        raise RockerBogieError("model spatial needs the C engine: no C compiler works")
+    run = run_spatial(model, inputs3d(voltage), duration, start_state3d(model, base.x_rear_m),
+                      sample_hz=base.sample_hz)
+    wheels = list(WHEELS3D)
+    current = np.array([run.state(f"p_I_L{w}") / params.motor.inductance_h for w in wheels]).T
+    slip = np.array([np.hypot(run.probe(f"slip_l_{w}"), run.probe(f"slip_t_{w}")) for w in wheels]).T
+    normal = np.array([run.probe(f"N_{w}") for w in wheels]).T
+    tr = {"t": run.t, "x_G": run.state("x_G")}
+    st = stall_time(tr)
+    rear = [w for w in wheels if w.startswith("C")]
+    x_rear = min(float(run.probe(f"cx_{w}")[-1]) for w in rear) if rear else float("-inf")
+    crossed = (x_rear > goal) if goal is not None else (st is None and not run.error)
+    return _metrics(run.t, tr["x_G"], np.full((len(run.t), len(wheels)), float(voltage)), current, slip, normal,
+                    bool(crossed), st, None, x_rear, run.error)
 
 
 def worker_name() -> str:

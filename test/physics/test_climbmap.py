@@ -126,6 +126,11 @@ def test_climbmap_command_writes_the_map(tmp_path):
     summary = json.loads((out / "climbmap.json").read_text())
     assert set(summary["quasi_static_limits"]) == {"front", "middle", "rear"}
     assert (out / "climbmap.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # The command runs on the sweep engine (its rows kept in DIR/.sweep-<digest>): the same cell as run_cell.
+    assert len(list(out.glob(".sweep-*/parts/part-*.parquet"))) >= 1
+    cell = run_cell(PARAMS, "step", 0.04, 0.6, PARAMS.motor.nominal_voltage_v)
+    got = by[(0.04, 0.6)]
+    assert (got["outcome"], got["final_x_rear_m"]) == (cell.outcome, f"{cell.final_x_rear_m:.4f}")
 
 
 def test_climbmap_refuses_bad_options(tmp_path):

@@ -77,6 +77,12 @@ def same(a: list[dict], b: list[dict]) -> bool:
      "axis 'step_height_m' needs terrain kind step"),
     ("terrain: {kind: step}\nduration_s: 1\ndesign: {kind: lhs}\naxes: {friction: {range: [0.3, 0.5]}}\n",
      "design lhs needs n"),
+    ("terrain: {kind: step}\nduration_s: 1\naxes: {terrain_seed: {values: [1, 2]}}\n",
+     "axis 'terrain_seed' needs terrain kind rough"),
+    ("terrain: {kind: rough}\nduration_s: 1\naxes: {terrain_seed: {values: [1, 2.5]}}\n",
+     "axis 'terrain_seed': 2.5 is not a whole number"),
+    ("terrain: {kind: rough, correlation_m: 0.001}\nduration_s: 1\naxes: {terrain_seed: {values: [1]}}\n",
+     "terrain.correlation_m = 0.001 is out of range"),
 ])
 def test_a_bad_spec_is_one_line_naming_it_and_exit_2_before_any_run(tmp_path, capsys, text, named):
     spec = write_spec(tmp_path, text)
@@ -268,3 +274,95 @@ def test_optimize_keeps_the_best_design_as_a_rover_yaml_that_loads(tmp_path):
     bad = write_spec(tmp_path, text.replace("{range: [0.04, 0.14]}", "{values: [0.05]}"), "bad.yaml")
     with pytest.raises(SweepError, match="optimize needs range"):
         load_search(bad)
+
+
+def test_a_rough_terrain_sweep_runs_one_seeded_ground_per_seed(tmp_path):
+    """terrain kind rough with a terrain_seed axis: each seed its own reproducible ground (the profile of
+    physics.terrain.rough), the same seed the same row bit for bit; sampled designs draw whole seeds."""
+    text = ("terrain: {kind: rough, rms_m: 0.03, correlation_m: 0.25, length_m: 2}\nduration_s: 1\nsample_hz: 20\n"
+            "axes: {terrain_seed: {range: [0, 2], count: 3}}\ndesign: {kind: grid}\n")
+    spec = load_spec(write_spec(tmp_path, text))
+    pts = spec.points()
+    assert [p["terrain_seed"] for p in pts] == [0.0, 1.0, 2.0]
+    out = run_batch(spec.base, [(k, p) for k, p in enumerate(pts)] + [(3, pts[1])])
+    assert all(r["error"] == "" for r in out), [r["error"] for r in out]
+    assert len({r["min_normal_force_n"] for r in out[:3]}) == 3  # three grounds
+    same_keys = [m for m in METRICS if m != "error"]
+    assert {k: out[1][k] for k in same_keys} == {k: out[3][k] for k in same_keys}
+    from rocker_bogie_sim.physics.terrain import rough
+    from rocker_bogie_sim.sweep.run import scenario
+
+    assert np.array_equal(scenario(spec.base, pts[2])[1].vertices, rough(0.03, 0.25, 2, 2.0).vertices)
+    lhs = load_spec(write_spec(tmp_path, text.replace("{range: [0, 2], count: 3}", "{range: [0, 199]}")
+                               .replace("{kind: grid}", "{kind: lhs, n: 50, seed: 1}"), "lhs.yaml")).points()
+    seeds = [p["terrain_seed"] for p in lhs]
+    assert all(v == int(v) and 0 <= v <= 199 for v in seeds) and len(set(seeds)) > 40
+
+
+def test_a_profile_path_in_a_spec_is_relative_to_the_spec_file(tmp_path, monkeypatch):
+    folder = tmp_path / "study"
+    folder.mkdir()
+    (folder / "ground.csv").write_text("x,y\n-2,0\n0.9,0\n1.2,0.03\n5,0.03\n")
+    spec_path = write_spec(folder, "terrain: {kind: spec, spec: 'profile:ground.csv'}\nduration_s: 0.5\n"
+                                   "sample_hz: 20\naxes: {friction: {values: [0.6]}}\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    spec = load_spec(Path("..") / "study" / "spec.yaml")
+    assert Path(spec.base.terrain.spec.partition(":")[2]).resolve() == (folder / "ground.csv").resolve()
+    row = run_batch(spec.base, [(0, spec.points()[0])])[0]
+    assert row["error"] == "" and row["distance_m"] > 0.0
+    assert spec_path.exists()
+
+
+def test_a_closed_loop_law_drives_the_runs_at_the_commanded_speed(tmp_path):
+    """control: speed (control/laws.py, in closed loop with the fixed-step plant): on flat ground the mean
+    speed of each run follows its speed_m_s axis value."""
+    text = ("control: speed\nterrain: {kind: flat}\nduration_s: 1.5\naxes: {speed_m_s: {values: [0.08, 0.16]}}\n")
+    spec = load_spec(write_spec(tmp_path, text))
+    slow, fast = run_batch(spec.base, list(enumerate(spec.points())))
+    for row, target in ((slow, 0.08), (fast, 0.16)):
+        assert row["error"] == "" and 0.6 * target < row["mean_speed_m_s"] < 1.05 * target, row
+        assert row["energy_per_m_j"] > 0.0 and not row["stalled"]
+
+
+@pytest.mark.parametrize(("text", "named"), [
+    ("model: spatial\nterrain: {kind: flat}\nduration_s: 1\nmetrics: [crossed, stalled_wheel]\n"
+     "axes: {friction: {values: [0.5]}}\n", "metric stalled_wheel is not available with model spatial"),
+    ("model: spatial\ncontrol: traction\nterrain: {kind: flat}\nduration_s: 1\naxes: {friction: {values: [0.5]}}\n",
+     "control law traction is planar only"),
+    ("control: open\nterrain: {kind: flat}\nduration_s: 1\naxes: {speed_m_s: {values: [0.1]}}\n",
+     "axis 'speed_m_s' needs a closed-loop control law"),
+    ("control: speed\nterrain: {kind: flat}\nduration_s: 1\naxes: {voltage_v: {values: [8]}}\n",
+     "axis 'voltage_v' is the open-loop drive"),
+])
+def test_what_a_model_or_law_cannot_do_is_refused_in_one_line(tmp_path, text, named):
+    with pytest.raises(SweepError, match=named):
+        load_spec(write_spec(tmp_path, text))
+
+
+def test_the_spatial_model_runs_a_small_sweep(tmp_path):
+    """model: spatial: the 3D rover (its planar half the SPEC's rover) on the 2.5D extrusion of the terrain."""
+    text = ("model: spatial\nterrain: {kind: flat}\nduration_s: 0.4\nsample_hz: 20\n"
+            "axes: {voltage_v: {values: [6.0, 12.0]}}\n")
+    spec = load_spec(write_spec(tmp_path, text))
+    assert "stalled_wheel" not in spec.metrics
+    out = run_sweep(spec, tmp_path / "out", workers=1)
+    assert out.done == 2 and out.failed == 0
+    from rocker_bogie_sim.sweep.engine import Store
+
+    low, high = Store(tmp_path / "out", spec).merged().to_pylist()
+    assert 0.0 < low["distance_m"] < high["distance_m"]  # more voltage, farther
+    assert low["min_normal_force_n"] > 0.0 and "stalled_wheel" not in low
+
+
+def test_every_sweep_preset_loads():
+    presets = sorted((REPO / "config" / "sweeps").glob("*.yaml"))
+    assert {p.name for p in presets} >= {"climbmap_step.yaml", "climbmap_ditch.yaml", "rough_montecarlo.yaml",
+                                          "pivot_design.yaml"}
+    for path in presets:
+        if "objective:" not in path.read_text():  # the optimize presets have their own loader
+            spec = load_spec(path)
+            assert spec.points()
+    rough = load_spec(REPO / "config" / "sweeps" / "rough_montecarlo.yaml")
+    assert len(rough.points()) == 200 and {p["terrain_seed"] for p in rough.points()} == set(map(float, range(200)))
