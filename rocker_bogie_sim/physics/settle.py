@@ -161,19 +161,40 @@ class _Rover:
         best_clearance, best_psi = max(candidates)
         return best_psi, best_clearance
 
+    def rocker_grid_verdicts(self, C: np.ndarray, rhos: np.ndarray) -> list[bool | None]:
+        """For each rocker angle, whether the bogie clears on its pivot (:meth:`bogie_clears`) where one
+        vectorised grid over all of them decides it with a margin (1e-12 m above zero, or 1e-9 m below
+        the Lipschitz bound), else None: the grid points that need the exact, one-by-one test."""
+        ck = self.v["C-K"]
+        c, s = np.cos(rhos), np.sin(rhos)
+        kx = float(C[0]) + c * ck[0] - s * ck[1]
+        ky = float(C[1]) + s * ck[0] + c * ck[1]
+        psi = rhos[:, None] + np.linspace(self.beta_lim[0], self.beta_lim[1], _BOGIE_GRID)[None, :]
+        cp, sp = np.cos(psi), np.sin(psi)
+        (ax, ay), (bx, by) = self._ka, self._kb
+        px = np.concatenate([(kx[:, None] + cp * ax - sp * ay).ravel(), (kx[:, None] + cp * bx - sp * by).ravel()])
+        py = np.concatenate([(ky[:, None] + sp * ax + cp * ay).ravel(), (ky[:, None] + sp * bx + cp * by).ravel()])
+        g = self.t.gaps(px, py, self.r).reshape(2, len(rhos), _BOGIE_GRID)
+        best = np.minimum(g[0], g[1]).max(axis=1)
+        bound = self._arm_m * 0.5 * (self.beta_lim[1] - self.beta_lim[0]) / (_BOGIE_GRID - 1)
+        return [True if b > 1e-12 else (False if b + bound < -1e-9 else None) for b in best.tolist()]
+
     def _lowest_rho(self, clearance: Callable[[float], float],
-                    clears: Callable[[float], bool] | None = None) -> float | None:
+                    clears: Callable[[float], bool] | None = None,
+                    verdicts: Callable[[np.ndarray], list[bool | None]] | None = None) -> float | None:
         """Lowest rocker angle within the limits at which ``clearance(rho)`` reaches zero.
 
         Returns the lower limit if the clearance is already >= 0 there, None if it never is.
-        ``clears(rho)``: the same as ``clearance(rho) >= 0``, cheaper (for the grid).
+        ``clears(rho)``: the same as ``clearance(rho) >= 0``, cheaper (for the grid); ``verdicts(grid)``:
+        the same for the whole grid at once where it can tell (None where it cannot).
         """
         lo, hi = self.rho_lim
         grid = np.linspace(lo, hi, 29)
-        test = clears or (lambda r: clearance(r) >= 0.0)
+        one = clears or (lambda r: clearance(r) >= 0.0)
+        known = verdicts(grid) if verdicts is not None else [None] * len(grid)
         # The grid from the lowest angle up, stopping at the first point that clears (the points above it
         # are never looked at).
-        first = next((i for i, x in enumerate(grid) if test(float(x))), None)
+        first = next((i for i, x in enumerate(grid) if (one(float(x)) if known[i] is None else known[i])), None)
         if first is None:
             return None
         if first == 0:
@@ -182,7 +203,8 @@ class _Rover:
 
     def settle_from_rear(self, C: np.ndarray, allow_rear_hanging: bool) -> Settled | None:
         rho = self._lowest_rho(lambda r: self.bogie_on_pivot(C + rot(r) @ self.v["C-K"], r)[1],
-                               lambda r: self.bogie_clears(C + rot(r) @ self.v["C-K"], r))
+                               lambda r: self.bogie_clears(C + rot(r) @ self.v["C-K"], r),
+                               lambda rhos: self.rocker_grid_verdicts(C, rhos))
         if rho is None:
             return self._rear_hanging(C) if allow_rear_hanging else None
         psi, _ = self.bogie_on_pivot(C + rot(rho) @ self.v["C-K"], rho)
