@@ -95,7 +95,10 @@ def sweep_map(args: argparse.Namespace, heights: list[float], frictions: list[fl
     with its ``drive`` fields (voltage_v, or speed_m_s, voltage_limit_v, oracle)."""
     from tqdm import tqdm
 
-    from ..sweep.engine import Store, run_sweep
+    from ..physics.climb import WHEEL_KEYS
+    from ..physics.climbmap import _limit_args
+    from ..physics.params import params_from_dict
+    from ..sweep.engine import LocalPool, Store, run_sweep
     from ..sweep.figures import climb_map_of
     from ..sweep.spec import parse_spec
 
@@ -109,12 +112,22 @@ def sweep_map(args: argparse.Namespace, heights: list[float], frictions: list[fl
     folder = out / f".sweep-{spec.digest}"
     bar = tqdm(total=len(heights) * len(frictions), desc=f"climb map ({args.terrain}, {control})", unit="run",
                file=sys.stderr, disable=None)
+    params = params_from_dict(dict(spec.base.rover))
+    jobs = [(params, float(h), w) for h in sorted(heights) for w in WHEEL_KEYS]
     try:
-        run_sweep(spec, folder, workers=args.workers,
-                  progress=lambda done, failed, skipped, total: bar.update(done + skipped - bar.n))
+        if args.workers > 1:  # the runs, then the quasi-static limits, on one pool
+            with LocalPool(args.workers, spec.base) as pool:
+                run_sweep(spec, folder, pool=pool,
+                          progress=lambda done, failed, skipped, total: bar.update(done + skipped - bar.n))
+                found = list(pool.executor.map(_limit_args, jobs))
+        else:
+            run_sweep(spec, folder, workers=1,
+                      progress=lambda done, failed, skipped, total: bar.update(done + skipped - bar.n))
+            found = [_limit_args(job) for job in jobs]
     finally:
         bar.close()
-    cmap = climb_map_of(spec, Store(folder, spec).merged().to_pylist())
+    limits = {w: tuple(mu for (_, ww, mu) in found if ww == w) for w in WHEEL_KEYS}
+    cmap = climb_map_of(spec, Store(folder, spec).merged().to_pylist(), limits)
     assert cmap is not None
     return cmap
 

@@ -123,8 +123,10 @@ def _safe(name: str) -> str:
     return "".join(c if c.isalnum() or c in "_-" else "_" for c in name)
 
 
-def climb_map_of(spec: SweepSpec, rows: list[dict[str, Any]]) -> Any:
-    """A :class:`..physics.climbmap.ClimbMap` of a full grid over friction and the obstacle's height, else None."""
+def climb_map_of(spec: SweepSpec, rows: list[dict[str, Any]],
+                 limits: dict[str, tuple[float | None, ...]] | None = None) -> Any:
+    """A :class:`..physics.climbmap.ClimbMap` of a full grid over friction and the obstacle's height, else None.
+    ``limits``: each wheel's quasi-static limit per height, sorted (computed here when not given)."""
     from ..physics.climb import WHEEL_KEYS, climb
     from ..physics.climbmap import Cell, ClimbMap
     from .laws import CLOSED_LOOP_LAWS
@@ -150,7 +152,8 @@ def climb_map_of(spec: SweepSpec, rows: list[dict[str, Any]]) -> Any:
                               float(x_rear) if x_rear is not None else math.nan,
                               float(dist) if dist is not None else math.nan, r.get("error") or ""))
     params = params_from_dict(dict(spec.base.rover))
-    limits = {w: tuple(climb(params, h, w).min_friction for h in heights) for w in WHEEL_KEYS}
+    if limits is None:
+        limits = {w: tuple(climb(params, h, w).min_friction for h in heights) for w in WHEEL_KEYS}
     t = spec.base.terrain
     volts = spec.base.voltage_limit_v if spec.base.control in CLOSED_LOOP_LAWS else \
         (spec.base.voltage_v or params.motor.nominal_voltage_v)
