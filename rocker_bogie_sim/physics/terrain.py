@@ -20,6 +20,7 @@ Extent: every vertex lies within |x|, |y| <= ``EXTENT_M`` (10 km), and the end r
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -208,23 +209,39 @@ class Terrain:
         first, last = spans[0][0], spans[-1][1]
         hypot, np_hypot, r = math.hypot, np.hypot, float(radius_m)
 
+        starts = [seg[0] for seg in segs]
+        n_seg = len(segs)
+
         def gap(px: float, py: float) -> float:
-            best, bx, by = math.inf, 0.0, 0.0
-            for ax, ay, dx, dy, dd in segs:
-                t = ((px - ax) * dx + (py - ay) * dy) / dd
-                t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-                ex, ey = px - (ax + t * dx), py - (ay + t * dy)
-                d = hypot(ex, ey)
-                if d < best:
-                    best, bx, by = d, ex, ey
+            # The segments in x order, outward from the last one starting at or left of px; a side stops
+            # where the horizontal distance to a segment's span alone exceeds the best so far (ties to the
+            # lower index: the result of a scan in index order).
+            best, bx, by, bi = math.inf, 0.0, 0.0, -1
+            i0 = max(0, bisect.bisect_right(starts, px) - 1)
+            for rng in (range(i0, -1, -1), range(i0 + 1, n_seg)):
+                for i in rng:
+                    ax, ay, dx, dy, dd = segs[i]
+                    h = ax - px if px < ax else (px - ax - dx if px > ax + dx else 0.0)
+                    if h > best * (1.0 + 1e-9):
+                        break
+                    t = ((px - ax) * dx + (py - ay) * dy) / dd
+                    t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+                    ex, ey = px - (ax + t * dx), py - (ay + t * dy)
+                    d = hypot(ex, ey)
+                    if d < best or (d == best and i < bi):
+                        best, bx, by, bi = d, ex, ey, i
             best = float(np_hypot(bx, by))  # numpy's hypot, as gap (math.hypot can differ in the last bit)
             if not first <= px < last:
                 raise TerrainError(f"x = {px} m is outside the terrain, which ends {_RAY_M:g} m beyond its first "
                                    f"and last vertex: [{first:g}, {last:g}] m")
             height = 0.0
-            for x0, x1, y0, y1 in spans:
+            for k in range(max(0, bisect.bisect_right(starts, px) - 1), -1, -1):  # the last span holding px
+                x0, x1, y0, y1 = spans[k]
                 if x0 <= px < x1:
                     height = y0 + (px - x0) / (x1 - x0) * (y1 - y0)
+                    break
+                if x1 < px - 1e-9 * max(1.0, abs(px)):
+                    break
             return (-best if py < height else best) - r
 
         return gap

@@ -214,3 +214,15 @@ def test_rough_is_the_section_of_the_spatial_rough_field_and_reproducible():
 def test_bad_rough_specs_name_the_field(spec, named):
     with pytest.raises(TerrainError, match=named.replace("(", r"\(").replace(")", r"\)").replace(".", r"\.")):
         parse_terrain(spec)
+
+
+def test_the_settling_gap_function_is_gap_bit_for_bit_on_a_long_profile():
+    """gap_function searches only the segments near x (outward, stopping where none can be closer):
+    on a rough profile of 280 segments it gives gap's and gaps' values exactly."""
+    t = parse_terrain("rough:rms=0.06,correlation=0.2,seed=1,length=6")
+    g = t.gap_function(R)
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.uniform(-1.5, 6.5, 1500), rng.uniform(-0.3, 0.5, 1500)])
+    got = np.array([g(x, y) for x, y in pts.tolist()])
+    assert np.array_equal(got, np.array([t.gap(p, R) for p in pts]))
+    assert np.array_equal(got, t.gaps(pts[:, 0], pts[:, 1], R))
