@@ -7,14 +7,20 @@ estimators of that velocity are here:
 * :class:`ContactAngleEstimator` (the one the laws use): the CoM's velocity from the IMU (its
   specific force rotated by the pitch, gravity added back, integrated), pulled slowly towards the
   wheel odometry's speed (``odometry_gain_per_s``: the magnitude only, so a bias does not grow
-  without bound); each wheel centre's velocity follows from it through the rigid links and the
-  measured rates: ``v_C = v_G - rho_dot perp(G - C)``, ``v_B = v_C + rho_dot perp(K - C) +
-  psi_dot perp(B - K)``, and A like B (``rho = pitch``, the planar differential; ``psi = pitch +
-  beta``; ``perp(x, y) = (-y, x)``). Wheel slip does not enter the direction. A wheel centre
+  without bound; and only while the three rim speeds agree within ``ODOMETRY_SPREAD``: a wheel
+  spinning at a face would pull the velocity towards a speed the rover does not have, and the
+  error, added along the climb's steep direction, would stay as a tilt of the estimate); each
+  wheel centre's velocity follows from it through the rigid links and the measured rates:
+  ``v_C = v_G - rho_dot perp(G - C)``, ``v_B = v_C + rho_dot perp(K - C) + psi_dot perp(B - K)``,
+  and A like B (``rho = pitch``, the planar differential; ``psi = pitch + beta``;
+  ``perp(x, y) = (-y, x)``). Wheel slip does not enter the direction. A wheel centre
   slower than ``min_speed_m_s``, or than 30 % of its rim speed (a spinning wheel), keeps its last
-  angle (a standing or stalled rover shows none); a rover rolling backwards moves against the
-  tangents, and a direction more than 100 degrees from the last estimate (a bounce) is ignored unless it
-  lasts 0.1 s. It starts
+  angle (a standing or stalled rover shows none); a wheel rolling backwards moves against its
+  tangent. A centre moving more than 100 degrees from forward (a recoil off a face) is not taken,
+  a direction is clamped to the possible +-90 degrees (a centre going up and back at a face is
+  the face), and a direction more than 100 degrees from the last estimate (a bounce) is ignored
+  unless it lasts 0.1 s. Without these rules the estimate ran away in closed loop with
+  ``traction`` on the 0.1 m step at mu = 0.6 (docs/control.md). It starts
   from the chord under each link (B -> A for the front and middle wheels, C -> B for the rear),
   exact on flat ground and on a uniform slope.
 * :class:`WheelSpeedEstimator`: Iagnemma & Dubowsky's kinematic equations with the wheel speeds
@@ -111,6 +117,9 @@ class WheelSpeedEstimator:
 
 ODOMETRY_GAIN_PER_S = 0.05
 """How fast the IMU velocity's magnitude is pulled towards the wheel odometry's speed (1/s)."""
+ODOMETRY_SPREAD = 0.2
+"""The odometry pulls the velocity only while the three rim speeds r omega differ by less than this
+fraction of their mean (plus ``min_speed_m_s``): the wheels roll alike."""
 MIN_SPEED_M_S = 0.01
 """A wheel centre slower than this keeps its last contact angle (m/s)."""
 MIN_ROLLING_FRACTION = 0.3
@@ -121,6 +130,12 @@ MAX_TURN_COS = math.cos(math.radians(100.0))
 ground: the estimate holds (a step's face turns the front wheel's angle by 90 degrees at most)."""
 BOUNCE_READINGS = 10
 """... unless the turned direction lasts this many readings in a row (0.1 s at 100 Hz): then it is taken."""
+MAX_ANGLE_RAD = 0.5 * math.pi
+"""The physically possible range of a contact angle, +-90 degrees: the ground under a wheel is a height
+profile with at most vertical faces, so its tangent never points backwards."""
+BACKWARD_COS = math.cos(math.radians(100.0))
+"""A centre moving more than 100 degrees away from forward (world x, in the direction its wheel rolls)
+recoils or bounces: no ground has that tangent, and the reading is not taken."""
 
 
 class ContactAngleEstimator:
@@ -158,10 +173,14 @@ class ContactAngleEstimator:
         fx, fy = m.specific_force_m_s2
         accel = np.array([c * fx - sn * fy, sn * fx + c * fy - p.gravity_m_s2])
         v = self.velocity_m_s + dt * accel
-        odo = p.wheel_radius_m * float(np.mean(m.absolute_wheel_rad_s()))
+        rims = p.wheel_radius_m * np.array(m.absolute_wheel_rad_s())
+        odo = float(np.mean(rims))
         speed = float(np.hypot(*v))
         direction = v / speed if speed > 1e-9 else np.array([c, sn])
-        v = v + dt * self.odometry_gain * (odo * direction - (v if speed > 1e-9 else 0.0))
+        if float(np.ptp(rims)) <= ODOMETRY_SPREAD * abs(odo) + self.min_speed:
+            # the wheels roll alike: the odometry is worth trusting (a wheel spinning at a face, or one
+            # stopped, would pull the velocity towards a speed the rover does not have)
+            v = v + dt * self.odometry_gain * (odo * direction - (v if speed > 1e-9 else 0.0))
         self.velocity_m_s = v
         rho_dot = m.pitch_rate_rad_s
         psi_dot = m.pitch_rate_rad_s + m.bogie_rate_rad_s
@@ -170,11 +189,15 @@ class ContactAngleEstimator:
         centres = (v_k + psi_dot * _perp(pts["A"] - pts["K"]), v_k + psi_dot * _perp(pts["B"] - pts["K"]), v_c)
         a = self.angles_rad.copy()
         omega = m.absolute_wheel_rad_s()
-        sign = -1.0 if sum(omega) < 0.0 else 1.0  # the rover rolling backwards moves against the tangents
         for j, vj in enumerate(centres):
             speed_j = float(np.hypot(*vj))
             if speed_j > max(self.min_speed, MIN_ROLLING_FRACTION * p.wheel_radius_m * abs(omega[j])):
+                sign = -1.0 if omega[j] < 0.0 else 1.0  # a wheel rolling backwards moves against its tangent
                 ang = math.atan2(sign * float(vj[1]), sign * float(vj[0]))
+                if math.cos(ang) < BACKWARD_COS:
+                    self._turned[j] = 0  # the centre recoils against its rolling: no ground says that
+                    continue
+                ang = max(-MAX_ANGLE_RAD, min(MAX_ANGLE_RAD, ang))
                 if math.cos(ang - a[j]) > MAX_TURN_COS or self._turned[j] >= BOUNCE_READINGS:
                     a[j] = ang
                     self._turned[j] = 0

@@ -61,3 +61,27 @@ def test_a_climb_map_cell_of_open_stalls_where_climb_crosses():
     climb_cell = run_law_cell(P, "step", 0.12, 0.6, "climb", 0.16, 24.0)
     assert open_cell.outcome == "stalled" and open_cell.wheel == "rear"
     assert climb_cell.outcome == "crossed"
+
+
+def test_a_recoil_is_not_ground_a_face_is_at_most_vertical_and_a_spinning_wheel_does_not_pull() -> None:
+    """The closed-loop rules: the centres moving back while the wheels roll forward (a recoil off a
+    face) keep the estimate; a centre going up and slightly back is at a face (90 degrees, not
+    more); a front wheel spinning with the rover stopped does not pull the velocity."""
+    est = ContactAngleEstimator(P)
+    m = steady()
+    est.update(m)
+    est.velocity_m_s = np.array([-0.1, 0.05])
+    a = est.update(type(m)(**{**m.__dict__, "t_s": 0.01}))
+    assert np.degrees(a) == pytest.approx([0.0] * 3, abs=1e-9)
+    est.velocity_m_s = np.array([-0.01, 0.2])
+    a = est.update(type(m)(**{**m.__dict__, "t_s": 0.02}))
+    assert np.degrees(a) == pytest.approx([90.0] * 3, abs=1e-9)
+    still = ContactAngleEstimator(P)
+    spin = type(m)(**{**m.__dict__, "wheel_rel_rad_s": (3.0, 0.0, 0.0)})
+    for k in range(200):
+        still.update(type(m)(**{**spin.__dict__, "t_s": 0.01 * k}))
+    assert np.hypot(*still.velocity_m_s) == 0.0
+    rolling = ContactAngleEstimator(P)
+    for k in range(200):
+        rolling.update(type(m)(**{**m.__dict__, "t_s": 0.01 * k}))
+    assert np.hypot(*rolling.velocity_m_s) > 0.01  # alike: the odometry pulls (0.05 /s towards 0.16 m/s)
