@@ -420,9 +420,14 @@ def _spec(params: RoverParams) -> ModelSpec:
     def rate(c: str) -> str:
         return f"(ground_c_n_s_per_m2 * pen_{c} + k_tr_s_per_m * N_{c})"
 
-    stiff["I_bogie"] = " + ".join(f"{rate(c)} * {lever2(c, 'K')} / bogie_inertia_kg_m2"
-                                  for c in cs if c[0] in ("A", "B"))
-    stiff["I_J"] = " + ".join(f"{rate(c)} * {lever2(c, 'G')} / pitch_inertia_kg_m2" for c in cs)
+    # The bogie's end stop: its Hunt-Crossley damping c |over| on the relative rate psi_dot - rho_dot.
+    # Explicit, it bounds the step to 2 J / (c |over|): 2 mrad of overshoot at 1 ms threw the bogie
+    # off its stop, the rover into the air and the state to infinity.
+    stop = "stop_c_nm_s_per_rad2 * fabs(over_beta)"
+    stiff["I_bogie"] = " + ".join([f"{rate(c)} * {lever2(c, 'K')} / bogie_inertia_kg_m2"
+                                   for c in cs if c[0] in ("A", "B")] + [f"{stop} / bogie_inertia_kg_m2"])
+    stiff["I_J"] = " + ".join([f"{rate(c)} * {lever2(c, 'G')} / pitch_inertia_kg_m2" for c in cs]
+                              + [f"{stop} / pitch_inertia_kg_m2"])
     return ModelSpec(inputs=INPUTS, signals=_signals(), probes=probes, stiff_rates=stiff,
                      parameters=model_parameters(params))
 
