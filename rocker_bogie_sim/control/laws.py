@@ -22,7 +22,9 @@ commanded speed arrives in ``Measurements.target_m_s``.
 * ``climb``: ``traction`` with the momentum strategy. It watches progress (the IMU's
   acceleration integrated, pulled slowly towards the wheel odometry): when the rover makes less
   than ``stall_fraction`` of the target speed for ``stall_window_s`` it backs off (``backoff_s``
-  at ``backoff_m_s``, coordinated speed loops), then takes a run-up at ``runup_m_s`` (speed loops
+  times the attempt's number at ``backoff_m_s``, speed loops: each attempt takes a longer run-up;
+  in the thesis' ditch the first back-off leaves the middle wheel 0.19 m from the far wall, the
+  second takes it out of the ditch), then takes a run-up at ``runup_m_s`` (speed loops
   with the whole ``voltage_limit_v``) for ``runup_s``, and drives on; at most ``max_attempts``.
 """
 
@@ -315,7 +317,7 @@ class ClimbLaw(TractionLaw):
             else:
                 return self.traction_volts(m, dt_s, target)
         if self.mode == "backoff":
-            if self.mode_s < self.backoff_s and target > 0.0:
+            if self.mode_s < self.backoff_s * self.attempts and target > 0.0:
                 return self._speed_loops(m, dt_s, -self.backoff_m_s)
             self._enter("runup")
         if self.mode == "runup":
