@@ -130,8 +130,8 @@ CONTROLLER = _table(
            lo_open=True),
     Option("imu_timeout_s", 0.5, "0 V when no valid imu came for this long (the modes that estimate contact angles)",
            "s", 0.0, lo_open=True),
-    Option("mode", "speed", "control law: open | speed | coordinated | traction | climb (docs/control.md)",
-           read_only=True),
+    Option("mode", "speed", "control law: open | speed | coordinated | traction | climb (docs/control.md); "
+           "a change at run time starts a fresh law"),
     Option("stamped", False, "cmd_vel is TwistStamped", read_only=True),
 )
 """The ``controller`` node's parameters."""

@@ -45,9 +45,7 @@ class LawController:
 
     def __init__(self, law: Law, period_s: float, cmd_timeout_s: float, joint_states_timeout_s: float,
                  imu_timeout_s: float) -> None:
-        self.law = law
-        self.needs_links = law.uses_estimator
-        self.needs_imu = law.uses_estimator
+        self.set_law(law)
         self.period_s = period_s
         self.max_dt_s = MAX_DT_PERIODS * period_s
         self.cmd_timeout_s = cmd_timeout_s
@@ -71,6 +69,12 @@ class LawController:
         self.t_s = 0.0
         self._last_event_s: float | None = None
         self._last_tick_t_s: float | None = None
+
+    def set_law(self, law: Law) -> None:
+        """Run ``law`` from the next tick (a mode changed at run time); the inputs it needs follow it."""
+        self.law = law
+        self.needs_links = law.uses_estimator
+        self.needs_imu = law.uses_estimator
 
     @property
     def measurements_rejected(self) -> int:

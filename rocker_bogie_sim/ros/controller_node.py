@@ -77,14 +77,10 @@ class ControllerNode(Node):
             g[name] = float(g[name])
         if g["mode"] not in LAWS:
             raise RockerBogieError(f"parameter 'mode' = {g['mode']!r} is unknown: use one of {', '.join(LAWS)}")
-        params = load_params(g["rover_config"] or None)
-        options: dict[str, Any] = {"voltage_limit_v": g["voltage_limit"]}
-        if g["mode"] in ("speed", "coordinated"):
-            options.update(kp=g["kp"], ki=g["ki"])
-        law = make_law(g["mode"], params, **options)
-        self.ctl = LawController(law, 1.0 / g["rate_hz"], g["cmd_timeout_s"], g["joint_states_timeout_s"],
-                                 g["imu_timeout_s"])
+        self.params = load_params(g["rover_config"] or None)
         self.cfg = g
+        self.ctl = LawController(self._law(g["mode"]), 1.0 / g["rate_hz"], g["cmd_timeout_s"],
+                                 g["joint_states_timeout_s"], g["imu_timeout_s"])
         self._reported_hold: str | None = None
         self._reported_counts = (0, 0, 0, 0)
         msg_type: Any = TwistStamped if g["stamped"] else Twist
@@ -105,21 +101,38 @@ class ControllerNode(Node):
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.get_logger().info(f"mode '{g['mode']}', {g['rate_hz']:g} Hz, voltage limit {g['voltage_limit']:g} V")
 
+    def _law(self, mode: str) -> Any:
+        """A fresh law ``mode`` with the current gains and limit."""
+        c = self.cfg
+        options: dict[str, Any] = {"voltage_limit_v": c["voltage_limit"]}
+        if mode in ("speed", "coordinated"):
+            options.update(kp=c["kp"], ki=c["ki"])
+        return make_law(mode, self.params, **options)
+
     # ----------------------------------------------------------------- parameters
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         """Check only: a refused change leaves every value as it was."""
         for p in changes:
             problem = number_problem(p.name, p.value) if p.name in TUNABLE else None
+            if p.name == "mode" and p.value not in LAWS:
+                problem = f"parameter 'mode' = {p.value!r} is unknown: use one of {', '.join(LAWS)}"
             if problem is not None:
                 return SetParametersResult(successful=False, reason=problem)
         return SetParametersResult(successful=True)
 
     def _after_set_parameters(self, changes: list[Parameter]) -> None:
-        """Apply the accepted changes: the next tick runs with them."""
+        """Apply the accepted changes: the next tick runs with them (a new mode starts a fresh law)."""
+        new_mode = None
         for p in changes:
             if p.name in TUNABLE:
                 self.cfg[p.name] = float(p.value)
+            elif p.name == "mode" and p.value != self.cfg["mode"]:
+                new_mode = str(p.value)
         c, ctl = self.cfg, self.ctl
+        if new_mode is not None:
+            c["mode"] = new_mode
+            ctl.set_law(self._law(new_mode))
+            self.get_logger().info(f"mode '{new_mode}'")
         if isinstance(ctl.law, SpeedLaw):
             ctl.law.set_gains(c["kp"], c["ki"], c["voltage_limit"])
         ctl.law.voltage_limit_v = c["voltage_limit"]

@@ -67,3 +67,18 @@ def test_the_suspension_joints_are_needed_by_the_estimating_laws_only():
     s = LawController(make_law("speed", P), 0.01, 0.5, 0.5, 0.5)
     assert s.joints(["wheel_front", "wheel_middle", "wheel_rear"], [NAN] * 3, [1.0] * 3, 0.0) is None
     assert s.waiting() is None  # no imu needed
+
+
+def test_a_law_set_at_run_time_needs_its_own_inputs():
+    """open needs no imu; switched to traction, the controller waits for one; back to open, it runs."""
+    c = LawController(make_law("open", P), 0.01, 0.5, 0.5, 0.5)
+    c.command((0.16, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
+    assert joints(c, 0.0) is None
+    volts = c.tick(0.01)
+    assert volts is not None and all(math.isclose(v, 9.5) for v in volts)
+    c.set_law(make_law("traction", P))
+    assert c.law.name == "traction" and c.needs_imu
+    assert c.tick(0.03) is None and c.waiting() == "waiting for imu"
+    c.set_law(make_law("open", P))
+    volts = c.tick(0.04)
+    assert volts is not None and all(math.isclose(v, 9.5) for v in volts)

@@ -85,8 +85,9 @@ def test_traction_mode_needs_the_imu_and_holds_zero_without_it():
     assert 0 < out.count("rejected imu (") < rejected / 5, out
 
 
-def test_gains_set_at_run_time_change_the_output():
-    """speed mode, measured speed 1.0 rad/s against a 1.6 rad/s target: V = k_e n 1.6 + kp 0.6 with ki 0."""
+def test_gains_and_mode_set_at_run_time_change_the_output():
+    """speed mode, measured speed 1.0 rad/s against a 1.6 rad/s target: V = k_e n 1.6 + kp 0.6 with ki 0;
+    open mode: 9.5 V."""
     ctrl = start_controller("ki:=0.0", "kp:=2.0", "voltage_limit:=24.0")
     c = ImuHarness()
     kff = 0.02341 * 246.0
@@ -98,6 +99,13 @@ def test_gains_set_at_run_time_change_the_output():
 
         assert c.spin_until(near(kff * 1.6 + 2.0 * 0.6), 15.0), c.volts[-1:]
         assert set_parameter(c.h, "kp", 5.0, node="controller").successful
+        assert c.spin_until(near(kff * 1.6 + 5.0 * 0.6), 5.0), c.volts[-1:]
+        # The mode at run time: open gives its 9.5 V at 0.16 m/s, an unknown one is refused.
+        assert set_parameter(c.h, "mode", "open", node="controller").successful
+        assert c.spin_until(near(9.5), 5.0), c.volts[-1:]
+        result = set_parameter(c.h, "mode", "fly", node="controller")
+        assert not result.successful and "'fly' is unknown" in result.reason and "climb" in result.reason
+        assert set_parameter(c.h, "mode", "speed", node="controller").successful
         assert c.spin_until(near(kff * 1.6 + 5.0 * 0.6), 5.0), c.volts[-1:]
         assert c.diag_value("held_ticks") == 0
         assert set_parameter(c.h, "voltage_limit", 3.0, node="controller").successful
