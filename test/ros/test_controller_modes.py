@@ -56,7 +56,8 @@ def test_traction_mode_needs_the_imu_and_holds_zero_without_it():
         c.forward, c.wheel_speed = 0.16, [1.6, 1.6, 1.6]
         c.imu_on = False
         # joint_states alone: nothing is published, and /diagnostics says what is missing.
-        assert c.spin_until(lambda: "waiting for imu" in c.diag_message(), 15.0), c.diag_message()
+        # 40 s: the node takes 15 s to start on a loaded machine
+        assert c.spin_until(lambda: "waiting for imu" in c.diag_message(), 40.0), c.diag_message()
         assert c.volts == []
         c.imu_on = True
         assert c.spin_until(lambda: len(c.volts) > 10 and c.volts[-1][0] > 1.0, 10.0), c.volts[-3:]
@@ -97,7 +98,7 @@ def test_gains_and_mode_set_at_run_time_change_the_output():
         def near(v: float) -> Any:
             return lambda: bool(c.volts) and abs(c.volts[-1][0] - v) < 1e-6
 
-        assert c.spin_until(near(kff * 1.6 + 2.0 * 0.6), 15.0), c.volts[-1:]
+        assert c.spin_until(near(kff * 1.6 + 2.0 * 0.6), 40.0), c.volts[-1:]
         assert set_parameter(c.h, "kp", 5.0, node="controller").successful
         assert c.spin_until(near(kff * 1.6 + 5.0 * 0.6), 5.0), c.volts[-1:]
         # The mode at run time: open gives its 9.5 V at 0.16 m/s, an unknown one is refused.
