@@ -92,8 +92,21 @@ class BondGraph:
             raise ValueError(f"'{junction}' is not a 1-junction")
         self.integrators[state] = junction
 
+    _index: dict[str, list[Bond]] = field(default_factory=dict, repr=False, compare=False)
+    _index_key: tuple[int, int] = field(default=(0, -1), repr=False, compare=False)
+
     def bonds_of(self, element: str) -> list[Bond]:
-        return [b for b in self.bonds if element in (b.src, b.dst)]
+        """The bonds of ``element``, in the order they were made (an index, rebuilt when the bond list
+        changes: the causality assignment asks this tens of thousands of times on the spatial graph)."""
+        key = (id(self.bonds), len(self.bonds))
+        if self._index_key != key:
+            index: dict[str, list[Bond]] = {}
+            for b in self.bonds:
+                index.setdefault(b.src, []).append(b)
+                if b.dst != b.src:
+                    index.setdefault(b.dst, []).append(b)
+            self._index, self._index_key = index, key
+        return list(self._index.get(element, ()))
 
     def remove(self, prefix: str) -> None:
         """Remove every element whose group is ``prefix`` (swapping a sub-graph)."""

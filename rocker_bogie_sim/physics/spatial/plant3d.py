@@ -43,15 +43,21 @@ regularised Coulomb friction, the force mu N tanh(|s| / v_eps) against the slip 
 straight line exactly the planar law). Rolling resistance c N r tanh(w / eps) on the wheel's
 absolute spin (``0_wa`` -> ``1_wa``: relative spin plus the link's rate about the axle).
 
+On terrain with vertical faces or kinks (:func:`.section25d.has_edges`: steps, ditches, slopes,
+oblique steps) the height field's contact does not see a wall: there each wheel has two contact
+slots (``FACE_SLOTS``: the tags ``{w}`` and ``{w}2``) on the terrain's section in its plane
+(:mod:`.section25d`, the planar model's contact on that polyline); the contact point is the rim
+point c - r n and the rolling direction a x n. Smooth terrain keeps the one contact above.
+
 Left out (documented): the links' and wheels' inertia about other axes than their own, the
 wheel spins' gyroscopic coupling, the steering servo's reaction on its link; the rotation of
-the contact point along the rim; vertical faces of the terrain (steps, ditches: the height
-field's contact does not see a wall; the spatial plant runs on smooth terrain).
+the contact point along the rim; on terrain with faces, the wheel's tilt about its heading.
 """
 
 from __future__ import annotations
 
 import math
+import pickle
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -62,6 +68,7 @@ from ..motor import reflected_inertia_kg_m2
 from .kinematics3d import WHEELS3D
 from .native25d import terrain25d_c
 from .params3d import CORNERS, SIDE_SIGN, SIDES, Rover3DParams
+from .section25d import check_section, has_edges, section_contact_c, section_contact_function
 from .terrain25d import Terrain25D
 
 QUATERNION_GAIN_1_S = 10.0
@@ -69,6 +76,12 @@ QUATERNION_GAIN_1_S = 10.0
 INPUTS3D = (*(f"u_{w}" for w in WHEELS3D), *(f"steer_{c}" for c in CORNERS))
 """Inputs: armature voltages of the six motors (V), then the four commanded steering angles (rad)."""
 AXES = ("x", "y", "z")
+SMOOTH_SLOTS = ("",)
+"""Contact slots' suffixes on smooth terrain: one contact per wheel."""
+FACE_SLOTS = ("", "2")
+"""On terrain with vertical faces: two per wheel (floor and edge, as the planar model's)."""
+SECTION_WINDOW_RADII = 3.0
+"""Half-width of the section window around a wheel centre, in wheel radii (section25d)."""
 CONTACT_PASSES = 5
 """Passes of the contact point's fixed point (the lowest rim point under the normal there). On curved
 ground the spring's energy follows the normal velocity only at the fixed point: with 2 passes the power
@@ -101,8 +114,9 @@ def _columns(wheel: str) -> list[str]:
     return cols
 
 
-def build_graph3d(params: Rover3DParams) -> BondGraph:
-    """The spatial rover's bond graph (module docstring)."""
+def build_graph3d(params: Rover3DParams, slots: tuple[str, ...] = SMOOTH_SLOTS) -> BondGraph:
+    """The spatial rover's bond graph (module docstring); ``slots``: the contact slots' suffixes per wheel
+    (one on smooth terrain, two on terrain with faces, :data:`FACE_SLOTS`)."""
     p = params
     pl = p.planar
     g = BondGraph()
@@ -228,31 +242,42 @@ def build_graph3d(params: Rover3DParams) -> BondGraph:
             g.bond(j, f"MTF_wa{w}{j}")
             g.bond(f"MTF_wa{w}{j}", f"0_wa{w}")
         g.bond(f"0_wa{w}", f"1_wa{w}")
-        g.add(f"R_roll{w}", "R", law=f"{_r(gr.rolling_resistance * pl.wheel_radius_m)} * N_{w} * tanh(f / {_r(eps_w)})",
+        c_roll = _r(gr.rolling_resistance * pl.wheel_radius_m)
+        g.add(f"R_roll{w}", "R", law=f"{c_roll} * {_n_total(w, slots)} * tanh(f / {_r(eps_w)})",
               doc=f"rolling resistance {gr.rolling_resistance:g} N r", group=mg)
         g.bond(f"1_wa{w}", f"R_roll{w}")
         cg = f"ground_{w}"
-        for d in ("n", "l", "t"):
-            g.add(f"0_{d}{w}", "0", doc=f"contact force at {w} along {d} (common effort)", group=cg)
-            g.add(f"1_{d}{w}", "1", doc=f"contact-point velocity of {w} along {d} (m/s)", group=cg)
-            for j in _columns(w):
-                g.add(f"MTF_{d}{w}{j}", "MTF", modulus=f"J{d}_{w}_{j[2:]}", doc=f"d(v_cp . {d})/d({j})", group=cg)
-                g.bond(j, f"MTF_{d}{w}{j}")
-                g.bond(f"MTF_{d}{w}{j}", f"0_{d}{w}")
-            g.bond(f"0_{d}{w}", f"1_{d}{w}")
-        g.add(f"C_ground{w}", "C", law=f"-{_r(gr.stiffness_n_per_m)} * pen_{w}",
-              energy=f"0.5 * {_r(gr.stiffness_n_per_m)} * pen_{w} * pen_{w}", doc="ground stiffness", group=cg)
-        g.add(f"R_ground{w}", "R",
-              law=f"fmin({_r(gr.damping_n_s_per_m2)} * pen_{w} * f, {_r(gr.stiffness_n_per_m)} * pen_{w})",
-              doc="ground Hunt-Crossley damping (never pulls)", group=cg)
-        g.bond(f"1_n{w}", f"C_ground{w}", name=f"gC{w}")
-        g.bond(f"1_n{w}", f"R_ground{w}", name=f"gR{w}")
-        mu, v_eps = gr.friction_coefficient, gr.slip_velocity_m_s
-        for d in ("l", "t"):
-            g.add(f"R_tr{d}{w}", "R", law=f"{_r(mu)} * N_{w} * tanh(S_{w} / {_r(v_eps)}) * f / S_{w}",
-                  doc="2D regularised Coulomb friction on the slip vector", group=cg)
-            g.bond(f"1_{d}{w}", f"R_tr{d}{w}", name=f"tr{d}{w}")
+        for slot in slots:
+            c = w + slot  # the contact's tag: the wheel, then the slot's suffix
+            for d in ("n", "l", "t"):
+                g.add(f"0_{d}{c}", "0", doc=f"contact force at {c} along {d} (common effort)", group=cg)
+                g.add(f"1_{d}{c}", "1", doc=f"contact-point velocity of {c} along {d} (m/s)", group=cg)
+                for j in _columns(w):
+                    g.add(f"MTF_{d}{c}{j}", "MTF", modulus=f"J{d}_{c}_{j[2:]}", doc=f"d(v_cp . {d})/d({j})",
+                          group=cg)
+                    g.bond(j, f"MTF_{d}{c}{j}")
+                    g.bond(f"MTF_{d}{c}{j}", f"0_{d}{c}")
+                g.bond(f"0_{d}{c}", f"1_{d}{c}")
+            g.add(f"C_ground{c}", "C", law=f"-{_r(gr.stiffness_n_per_m)} * pen_{c}",
+                  energy=f"0.5 * {_r(gr.stiffness_n_per_m)} * pen_{c} * pen_{c}", doc="ground stiffness", group=cg)
+            g.add(f"R_ground{c}", "R",
+                  law=f"fmin({_r(gr.damping_n_s_per_m2)} * pen_{c} * f, {_r(gr.stiffness_n_per_m)} * pen_{c})",
+                  doc="ground Hunt-Crossley damping (never pulls)", group=cg)
+            g.bond(f"1_n{c}", f"C_ground{c}", name=f"gC{c}")
+            g.bond(f"1_n{c}", f"R_ground{c}", name=f"gR{c}")
+            mu, v_eps = gr.friction_coefficient, gr.slip_velocity_m_s
+            for d in ("l", "t"):
+                g.add(f"R_tr{d}{c}", "R", law=f"{_r(mu)} * N_{c} * tanh(S_{c} / {_r(v_eps)}) * f / S_{c}",
+                      doc="2D regularised Coulomb friction on the slip vector", group=cg)
+                g.bond(f"1_{d}{c}", f"R_tr{d}{c}", name=f"tr{d}{c}")
     return g
+
+
+def _n_total(wheel: str, slots: tuple[str, ...]) -> str:
+    """The wheel's normal force over its contact slots (an expression)."""
+    if len(slots) == 1:
+        return f"N_{wheel}{slots[0]}"
+    return "(" + " + ".join(f"N_{wheel}{q}" for q in slots) + ")"
 
 
 def _axle_columns(wheel: str) -> list[str]:
@@ -267,8 +292,9 @@ def _rot_y_planar(c: str, s: str, v: tuple[str, ...]) -> tuple[str, ...]:
     return (f"({c} * {v[0]} - {s} * {v[2]})", v[1], f"({s} * {v[0]} + {c} * {v[2]})")
 
 
-def _signals(params: Rover3DParams) -> list[Assign]:
+def _signals(params: Rover3DParams, slots: tuple[str, ...] = ("",)) -> list[Assign]:
     p = params
+    faces = len(slots) > 1
     geom = p.planar.geometry
     r = p.planar.wheel_radius_m
     out: list[Assign] = []
@@ -362,68 +388,81 @@ def _signals(params: Rover3DParams) -> list[Assign]:
                 f"wheel centre {w} (world)")
         set_vec(f"aw_{w}", to_world(vec(f"ab_{w}")), f"axle of {w} (world)")
         set_vec(f"hw_{w}", to_world(vec(f"hb_{w}")), f"rolling direction of {w} (world)")
-        # The lowest rim point under the terrain's normal: a fixed point, iterated from the normal
-        # under the centre (two passes); height and normal at the last point.
         aw = vec(f"aw_{w}")
-        where = (f"c_{w}_x", f"c_{w}_y")
-        for it in range(CONTACT_PASSES):
-            out.append(Assign((f"h{it}_{w}", f"n{it}x_{w}", f"n{it}y_{w}", f"n{it}z_{w}"), "", f"terrain at {w} ({it})",
-                              call=("terrain_hn", where)))
-            n0 = (f"n{it}x_{w}", f"n{it}y_{w}", f"n{it}z_{w}")
-            a(f"na{it}_{w}", dot(n0, aw), f"contact of {w}")
-            set_vec(f"u{it}_{w}", tuple(f"{n0[i]} - na{it}_{w} * {aw[i]}" for i in range(3)),
-                    f"contact of {w}")
-            a(f"ui{it}_{w}", f"{_r(r)} / sqrt({dot(vec(f'u{it}_{w}'), vec(f'u{it}_{w}'))})", f"contact of {w}")
-            set_vec(f"cp{it}_{w}", tuple(f"c_{w}_{ax} - ui{it}_{w} * u{it}_{w}_{ax}" for ax in AXES),
-                    f"contact point of {w} (pass {it})")
-            where = (f"cp{it}_{w}_x", f"cp{it}_{w}_y")
-        set_vec(f"cp_{w}", vec(f"cp{CONTACT_PASSES - 1}_{w}"), f"contact point of {w} (world)")
-        out.append(Assign((f"h_{w}", f"nx_{w}", f"ny_{w}", f"nz_{w}"), "", f"terrain at the contact of {w}",
-                          call=("terrain_hn", (f"cp_{w}_x", f"cp_{w}_y"))))
-        n = (f"nx_{w}", f"ny_{w}", f"nz_{w}")
-        a(f"pen_{w}", f"fmax((h_{w} - cp_{w}_z) * nz_{w}, 0.0)", f"penetration of {w}")
-        a(f"N_{w}", f"-(e_gC{w} + e_gR{w})", f"normal force at {w}")
-        a(f"hn_{w}", dot(vec(f"hw_{w}"), n), f"contact frame of {w}")
-        set_vec(f"lr_{w}", tuple(f"hw_{w}_{ax} - hn_{w} * n{ax}_{w}" for ax in AXES),
-                f"contact frame of {w}")
-        a(f"li_{w}", f"1.0 / sqrt({dot(vec(f'lr_{w}'), vec(f'lr_{w}'))})", f"contact frame of {w}")
-        set_vec(f"l_{w}", tuple(f"lr_{w}_{ax} * li_{w}" for ax in AXES),
-                f"rolling direction in the tangent plane at {w}")
-        lv = vec(f"l_{w}")
-        set_vec(f"t_{w}", (f"({n[1]} * {lv[2]} - {n[2]} * {lv[1]})", f"({n[2]} * {lv[0]} - {n[0]} * {lv[2]})",
-                           f"({n[0]} * {lv[1]} - {n[1]} * {lv[0]})"), f"lateral direction at {w}")
-        a(f"S_{w}", f"sqrt(f_trl{w} * f_trl{w} + f_trt{w} * f_trt{w} + 1e-24)", f"slip speed at {w}")
-        # Body-frame vectors: the contact point from G, from the wheel centre.
-        rel = tuple(f"cp_{w}_{ax} - {g_}" for ax, g_ in zip(AXES, ("x_G", "y_G", "z_G"), strict=True))
-        set_vec(f"pb_{w}", to_body(rel), f"contact point of {w} from G (body frame)")
-        pb = vec(f"pb_{w}")
-        set_vec(f"pc_{w}", tuple(f"pb_{w}_{ax} - {w}_{ax}" for ax in AXES), f"contact from the centre of {w} (body)")
-        pc = vec(f"pc_{w}")
+        if faces:
+            # The section of the terrain in the wheel's plane (section25d): two slots, each the
+            # distance from the centre and the 3D normal; the contact point is the rim point
+            # c - r n, the rolling direction the wheel plane's tangent a x n.
+            targets = tuple(f"{q}_{w}{slot}" for slot in slots for q in ("dsec", "nx", "ny", "nz"))
+            out.append(Assign(targets, "", f"terrain section at {w}",
+                              call=("terrain_sec", (f"c_{w}_x", f"c_{w}_y", f"c_{w}_z", aw[1], f"(-{aw[0]})",
+                                                    _r(SECTION_WINDOW_RADII * r)))))
+            for slot in slots:
+                c = w + slot
+                n = (f"nx_{c}", f"ny_{c}", f"nz_{c}")
+                a(f"pen_{c}", f"fmax({_r(r)} - dsec_{c}, 0.0)", f"penetration of {c}")
+                set_vec(f"cp_{c}", tuple(f"c_{w}_{ax} - {_r(r)} * {n[i]}" for i, ax in enumerate(AXES)),
+                        f"contact point of {c} (world)")
+                set_vec(f"lr_{c}", (f"({aw[1]} * {n[2]} - {aw[2]} * {n[1]})", f"({aw[2]} * {n[0]} - {aw[0]} * {n[2]})",
+                                    f"({aw[0]} * {n[1]} - {aw[1]} * {n[0]})"), f"contact frame of {c}")
+                _contact_frame(a, set_vec, vec, dot, c)
+        else:
+            # The lowest rim point under the terrain's normal: a fixed point, iterated from the normal
+            # under the centre; height and normal at the last point.
+            where = (f"c_{w}_x", f"c_{w}_y")
+            for it in range(CONTACT_PASSES):
+                out.append(Assign((f"h{it}_{w}", f"n{it}x_{w}", f"n{it}y_{w}", f"n{it}z_{w}"), "",
+                                  f"terrain at {w} ({it})", call=("terrain_hn", where)))
+                n0 = (f"n{it}x_{w}", f"n{it}y_{w}", f"n{it}z_{w}")
+                a(f"na{it}_{w}", dot(n0, aw), f"contact of {w}")
+                set_vec(f"u{it}_{w}", tuple(f"{n0[i]} - na{it}_{w} * {aw[i]}" for i in range(3)),
+                        f"contact of {w}")
+                a(f"ui{it}_{w}", f"{_r(r)} / sqrt({dot(vec(f'u{it}_{w}'), vec(f'u{it}_{w}'))})", f"contact of {w}")
+                set_vec(f"cp{it}_{w}", tuple(f"c_{w}_{ax} - ui{it}_{w} * u{it}_{w}_{ax}" for ax in AXES),
+                        f"contact point of {w} (pass {it})")
+                where = (f"cp{it}_{w}_x", f"cp{it}_{w}_y")
+            set_vec(f"cp_{w}", vec(f"cp{CONTACT_PASSES - 1}_{w}"), f"contact point of {w} (world)")
+            out.append(Assign((f"h_{w}", f"nx_{w}", f"ny_{w}", f"nz_{w}"), "", f"terrain at the contact of {w}",
+                              call=("terrain_hn", (f"cp_{w}_x", f"cp_{w}_y"))))
+            n = (f"nx_{w}", f"ny_{w}", f"nz_{w}")
+            a(f"pen_{w}", f"fmax((h_{w} - cp_{w}_z) * nz_{w}, 0.0)", f"penetration of {w}")
+            a(f"hn_{w}", dot(vec(f"hw_{w}"), n), f"contact frame of {w}")
+            set_vec(f"lr_{w}", tuple(f"hw_{w}_{ax} - hn_{w} * n{ax}_{w}" for ax in AXES),
+                    f"contact frame of {w}")
+            _contact_frame(a, set_vec, vec, dot, w)
         K = vec(f"K{s}")
         D = vec(f"D{s}")
         on_bogie = w[0] in ("A", "B")
-        for d in ("n", "l", "t"):
-            dw = (f"n{ax}_{w}" for ax in AXES) if d == "n" else (f"{d}_{w}_{ax}" for ax in AXES)
-            dw3 = tuple(dw)
-            for ax, comp in zip(AXES, dw3, strict=True):
-                a(f"J{d}_{w}_V{ax}", comp, f"Jacobian of {w} along {d}")
-            set_vec(f"db{d}_{w}", to_body(dw3), f"direction {d} of {w} (body frame)")
-            db = vec(f"db{d}_{w}")
-            a(f"J{d}_{w}_wx", cross_dot(db, ("1.0", "0.0", "0.0"), pb), f"Jacobian of {w} along {d}")
-            a(f"J{d}_{w}_wz", cross_dot(db, ("0.0", "0.0", "1.0"), pb), f"Jacobian of {w} along {d}")
-            if on_bogie:
-                a(f"J{d}_{w}_wy", cross_dot(db, ey, K), f"Jacobian of {w} along {d}")
-                kd = tuple(f"({K[i]} - {D[i]})" for i in range(3))
-                a(f"J{d}_{w}_d", f"{_r(-sg)} * {cross_dot(db, ey, kd)}", f"Jacobian of {w} along {d}")
-                pk = tuple(f"({pb[i]} - {K[i]})" for i in range(3))
-                a(f"J{d}_{w}_psi{s}", f"-{cross_dot(db, ey, pk)}", f"Jacobian of {w} along {d}")
-            else:
-                a(f"J{d}_{w}_wy", cross_dot(db, ey, pb), f"Jacobian of {w} along {d}")
-                pd = tuple(f"({pb[i]} - {D[i]})" for i in range(3))
-                a(f"J{d}_{w}_d", f"{_r(-sg)} * {cross_dot(db, ey, pd)}", f"Jacobian of {w} along {d}")
-            if w in CORNERS:
-                a(f"J{d}_{w}_s{w}", cross_dot(db, vec(f"kb_{w}"), pc), f"Jacobian of {w} along {d}")
-            a(f"J{d}_{w}_r{w}", cross_dot(db, vec(f"ab_{w}"), pc), f"Jacobian of {w} along {d}")
+        for slot in slots:
+            c = w + slot
+            # Body-frame vectors: the contact point from G, from the wheel centre.
+            rel = tuple(f"cp_{c}_{ax} - {g_}" for ax, g_ in zip(AXES, ("x_G", "y_G", "z_G"), strict=True))
+            set_vec(f"pb_{c}", to_body(rel), f"contact point of {c} from G (body frame)")
+            pb = vec(f"pb_{c}")
+            set_vec(f"pc_{c}", tuple(f"pb_{c}_{ax} - {w}_{ax}" for ax in AXES),
+                    f"contact from the centre of {c} (body)")
+            pc = vec(f"pc_{c}")
+            for d in ("n", "l", "t"):
+                dw3 = tuple(f"n{ax}_{c}" for ax in AXES) if d == "n" else tuple(f"{d}_{c}_{ax}" for ax in AXES)
+                for ax, comp in zip(AXES, dw3, strict=True):
+                    a(f"J{d}_{c}_V{ax}", comp, f"Jacobian of {c} along {d}")
+                set_vec(f"db{d}_{c}", to_body(dw3), f"direction {d} of {c} (body frame)")
+                db = vec(f"db{d}_{c}")
+                a(f"J{d}_{c}_wx", cross_dot(db, ("1.0", "0.0", "0.0"), pb), f"Jacobian of {c} along {d}")
+                a(f"J{d}_{c}_wz", cross_dot(db, ("0.0", "0.0", "1.0"), pb), f"Jacobian of {c} along {d}")
+                if on_bogie:
+                    a(f"J{d}_{c}_wy", cross_dot(db, ey, K), f"Jacobian of {c} along {d}")
+                    kd = tuple(f"({K[i]} - {D[i]})" for i in range(3))
+                    a(f"J{d}_{c}_d", f"{_r(-sg)} * {cross_dot(db, ey, kd)}", f"Jacobian of {c} along {d}")
+                    pk = tuple(f"({pb[i]} - {K[i]})" for i in range(3))
+                    a(f"J{d}_{c}_psi{s}", f"-{cross_dot(db, ey, pk)}", f"Jacobian of {c} along {d}")
+                else:
+                    a(f"J{d}_{c}_wy", cross_dot(db, ey, pb), f"Jacobian of {c} along {d}")
+                    pd = tuple(f"({pb[i]} - {D[i]})" for i in range(3))
+                    a(f"J{d}_{c}_d", f"{_r(-sg)} * {cross_dot(db, ey, pd)}", f"Jacobian of {c} along {d}")
+                if w in CORNERS:
+                    a(f"J{d}_{c}_s{w}", cross_dot(db, vec(f"kb_{w}"), pc), f"Jacobian of {c} along {d}")
+                a(f"J{d}_{c}_r{w}", cross_dot(db, vec(f"ab_{w}"), pc), f"Jacobian of {c} along {d}")
         ab = vec(f"ab_{w}")
         a(f"wa_{w}_wx", ab[0], f"link rate about the axle of {w}")
         a(f"wa_{w}_wz", ab[2], f"link rate about the axle of {w}")
@@ -433,6 +472,19 @@ def _signals(params: Rover3DParams) -> list[Assign]:
             a(f"wa_{w}_wy", ab[1], f"link rate about the axle of {w}")
             a(f"wa_{w}_d", f"{_r(-sg)} * {ab[1]}", f"link rate about the axle of {w}")
     return out
+
+
+def _contact_frame(a: Callable[[str, str, str], None], set_vec: Callable[..., None],
+                   vec: Callable[[str], tuple[str, ...]], dot: Callable[..., str], c: str) -> None:
+    """Normal force, the unit rolling direction l (from ``lr_{c}``), t = n x l and the slip speed of contact ``c``."""
+    a(f"N_{c}", f"-(e_gC{c} + e_gR{c})", f"normal force at {c}")
+    a(f"li_{c}", f"1.0 / sqrt({dot(vec(f'lr_{c}'), vec(f'lr_{c}'))})", f"contact frame of {c}")
+    set_vec(f"l_{c}", tuple(f"lr_{c}_{ax} * li_{c}" for ax in AXES), f"rolling direction in the tangent plane at {c}")
+    n = (f"nx_{c}", f"ny_{c}", f"nz_{c}")
+    lv = vec(f"l_{c}")
+    set_vec(f"t_{c}", (f"({n[1]} * {lv[2]} - {n[2]} * {lv[1]})", f"({n[2]} * {lv[0]} - {n[0]} * {lv[2]})",
+                       f"({n[0]} * {lv[1]} - {n[1]} * {lv[0]})"), f"lateral direction at {c}")
+    a(f"S_{c}", f"sqrt(f_trl{c} * f_trl{c} + f_trt{c} * f_trt{c} + 1e-24)", f"slip speed at {c}")
 
 
 def terrain_hn_function(terrain: Terrain25D) -> Callable[[float, float], tuple[float, float, float, float]]:
@@ -450,7 +502,7 @@ def terrain_hn_c() -> str:
             "    (void)nT;\n    terrain25d_normal(T, x, y, o);\n}\n")
 
 
-def stiff_rates3d(params: Rover3DParams) -> dict[str, str]:
+def stiff_rates3d(params: Rover3DParams, slots: tuple[str, ...] = ("",)) -> dict[str, str]:
     """-d(p')/d(p) estimates of the stiff momenta, for the fixed-step semi-implicit stepper (as the planar
     model's): the contacts' damping c pen and traction stiffness mu N / v_eps over each inertia, with the
     squared lever arm of the contact point for the rotations (upper bounds: a little extra damping)."""
@@ -469,22 +521,23 @@ def stiff_rates3d(params: Rover3DParams) -> dict[str, str]:
         parts = [f"(pb_{w}_{ax} - {frm[i]})" if frm else f"pb_{w}_{ax}" for i, ax in enumerate(AXES)]
         return "(" + " + ".join(f"{q} * {q}" for q in parts) + ")"
 
+    contacts = [w + q for w in WHEELS3D for q in slots]
     stiff: dict[str, str] = {}
     for ax in AXES:
-        stiff[f"I_m{ax}"] = " + ".join(f"{rate(w)} / {_r(p.body.mass_kg)}" for w in WHEELS3D)
+        stiff[f"I_m{ax}"] = " + ".join(f"{rate(w)} / {_r(p.body.mass_kg)}" for w in contacts)
     inertia = {"x": p.body.roll_inertia_kg_m2, "y": p.body.pitch_inertia_kg_m2 + 2.0 * p.links.rocker_inertia_kg_m2,
                "z": p.body.yaw_inertia_kg_m2}
     for ax in AXES:
-        stiff[f"I_J{ax}"] = " + ".join(f"{rate(w)} * {lever2(w, None)} / {_r(inertia[ax])}" for w in WHEELS3D)
+        stiff[f"I_J{ax}"] = " + ".join(f"{rate(w)} * {lever2(w, None)} / {_r(inertia[ax])}" for w in contacts)
     i_diff = p.links.differential_inertia_kg_m2 + 2.0 * p.links.rocker_inertia_kg_m2
     stiff["I_diff"] = " + ".join(f"{rate(w)} * {lever2(w, (f'D{w[1]}_x', f'D{w[1]}_y', f'D{w[1]}_z'))} / {_r(i_diff)}"
-                                 for w in WHEELS3D)
+                                 for w in contacts)
     for s in SIDES:
         stiff[f"I_bogie{s}"] = " + ".join(
             f"{rate(w)} * {lever2(w, (f'K{s}_x', f'K{s}_y', f'K{s}_z'))} / {_r(pl.links.bogie_inertia_kg_m2)}"
-            for w in WHEELS3D if w[1] == s and w[0] in ("A", "B"))
+            for w in contacts if w[1] == s and w[0] in ("A", "B"))
     for w in WHEELS3D:
-        stiff[f"I_w{w}"] = f"{_r(r * r * k_tr)} * N_{w} / {_r(j_eq)}"
+        stiff[f"I_w{w}"] = f"{_r(r * r * k_tr)} * {_n_total(w, slots)} / {_r(j_eq)}"
         stiff[f"I_L{w}"] = _r(pl.motor.resistance_ohm / pl.motor.inductance_h)
     for c in CORNERS:
         stiff[f"I_s{c}"] = _r(p.steering.velocity_gain_nm_s_per_rad / p.steering.steer_inertia_kg_m2)
@@ -492,24 +545,58 @@ def stiff_rates3d(params: Rover3DParams) -> dict[str, str]:
 
 
 def build_model3d(params: Rover3DParams, terrain: Terrain25D, native: bool = True) -> SpatialModel:
-    """Assemble the graph, assign causality (SCAP) and generate the equations (Python, and C if ``native``)."""
-    g = build_graph3d(params)
+    """Assemble the graph, assign causality (SCAP) and generate the equations (Python, and C if ``native``).
+    On a terrain with vertical faces each wheel has two contact slots on the terrain's section
+    (:mod:`.section25d`); on smooth terrain one, the lowest rim point under the normal."""
+    faces = has_edges(terrain)
+    slots = FACE_SLOTS if faces else SMOOTH_SLOTS
+    if faces:
+        check_section(terrain, SECTION_WINDOW_RADII * params.planar.wheel_radius_m)
+    key = (pickle.dumps(params), slots)
+    if key not in _STRUCTURE3D:
+        _STRUCTURE3D[key] = _structure3d(params, slots, terrain)
+    shared, source = _STRUCTURE3D[key]
+    externals = {"terrain_sec": section_contact_function(terrain)} if faces else \
+        {"terrain_hn": terrain_hn_function(terrain)}
+    compiled = shared.bind(shared.parameters, externals)
+    lib = build_native(source, terrain.pack()) if native else None
+    return SpatialModel(params=params, terrain=terrain, compiled=compiled, native=lib)
+
+
+_STRUCTURE3D: dict[tuple[bytes, tuple[str, ...]], tuple[CompiledModel, str]] = {}
+"""The generated equations and C source per parameter set and contact slots, once per process (the
+terrain reaches them as an external function and, in C, as a data array)."""
+
+
+def _structure3d(params: Rover3DParams, slots: tuple[str, ...], terrain: Terrain25D) -> tuple[CompiledModel, str]:
+    faces = len(slots) > 1
+    g = build_graph3d(params, slots)
     probes: dict[str, str] = {}
     for w in WHEELS3D:
-        probes[f"N_{w}"] = f"N_{w}"
-        probes[f"Fl_{w}"] = f"-e_trl{w}"
-        probes[f"Ft_{w}"] = f"-e_trt{w}"
-        probes[f"slip_l_{w}"] = f"f_trl{w}"
-        probes[f"slip_t_{w}"] = f"f_trt{w}"
-        probes[f"pen_{w}"] = f"pen_{w}"
+        main = w + slots[0]
+        probes[f"N_{w}"] = _n_total(w, slots)
+        probes[f"Fl_{w}"] = " + ".join(f"-e_trl{w}{q}" for q in slots)
+        probes[f"Ft_{w}"] = " + ".join(f"-e_trt{w}{q}" for q in slots)
+        probes[f"slip_l_{w}"] = f"f_trl{main}"
+        probes[f"slip_t_{w}"] = f"f_trt{main}"
+        probes[f"pen_{w}"] = f"pen_{main}" if not faces else f"fmax(pen_{w}, pen_{w}2)"
         for ax in AXES:
-            probes[f"cp{ax}_{w}"] = f"cp_{w}_{ax}"
+            probes[f"cp{ax}_{w}"] = f"cp_{main}_{ax}"
             probes[f"c{ax}_{w}"] = f"c_{w}_{ax}"
-    spec = ModelSpec(inputs=INPUTS3D, signals=_signals(params), probes=probes, stiff_rates=stiff_rates3d(params),
-                     externals={"terrain_hn": terrain_hn_function(terrain)})
+        # Contact angles in the wheel's plane (n = (-sin alpha, cos alpha) along the heading), as the planar
+        # model's: of the main contact, and of the resultant normal force.
+        head = f"(aw_{w}_y * {{x}} - aw_{w}_x * {{y}})"
+        hl = f"sqrt(aw_{w}_x * aw_{w}_x + aw_{w}_y * aw_{w}_y)"
+        probes[f"alpha_{w}"] = f"atan2(-{head.format(x=f'nx_{main}', y=f'ny_{main}')}, nz_{main} * {hl})"
+        rx = " + ".join(f"N_{w}{q} * nx_{w}{q}" for q in slots)
+        ry = " + ".join(f"N_{w}{q} * ny_{w}{q}" for q in slots)
+        rz = " + ".join(f"N_{w}{q} * nz_{w}{q}" for q in slots)
+        probes[f"alphaN_{w}"] = f"atan2(-{head.format(x=f'({rx})', y=f'({ry})')}, ({rz}) * {hl} + 1e-12)"
+    externals = {"terrain_sec": section_contact_function(terrain)} if faces else \
+        {"terrain_hn": terrain_hn_function(terrain)}
+    spec = ModelSpec(inputs=INPUTS3D, signals=_signals(params, slots), probes=probes,
+                     stiff_rates=stiff_rates3d(params, slots), externals=externals)
     compiled = generate(g, spec)
-    lib = None
-    if native:
-        source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters, terrain_hn_c())
-        lib = build_native(source, terrain.pack())
-    return SpatialModel(params=params, terrain=terrain, compiled=compiled, native=lib)
+    source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters,
+                      section_contact_c() if faces else terrain_hn_c())
+    return compiled, source

@@ -1,0 +1,267 @@
+"""A wheel's contact with the terrain's section in its plane, for terrains with vertical faces and kinks.
+
+The height field's contact (the lowest rim point under the local normal, :mod:`.plant3d`) does not
+see a wall: a step's face is a jump of h, and the normal on either side of it is vertical; at a
+concave kink (a slope's foot) it has one contact where the planar wheel has two. On a terrain with
+faces or kinks (:func:`has_edges`: a planar step, ditch, slope or profile extruded across y, other
+than a single straight line; an ``oblique_step``) each wheel instead meets the **section** of the
+terrain in its plane, z = h(c + s u)
+along its horizontal heading u, as the planar model's wheel meets its profile
+(:func:`..rover_model.terrain_contact_function`): the signed distance from the wheel centre to the
+section's polyline, with two contact slots (a wheel in the corner of a step touches the floor and the
+edge at once). The polyline is built over a window |s| < W around the centre (W > r: nothing
+farther can touch); the smooth components (rock, rough, heightmap) are added as their tangent
+under the centre. The section's normal becomes 3D with the terrain's lateral slope at the contact
+point (``section25d.c`` header).
+
+Approximations (documented in docs/spatial.md): the wheel is the circle of radius r in the vertical
+plane through its centre along its heading (its tilt about the heading is left out of the section);
+the smooth components are linear across the wheel's footprint on such a terrain.
+
+Python (:func:`section_contact_function`, for the generated Python) and C (``section25d.c``, for the
+generated C) do the same arithmetic in the same order: bit for bit.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from importlib import resources
+from typing import Any
+
+import numpy as np
+
+from ...errors import TerrainError
+from .native25d import terrain25d_c
+from .terrain25d import Extruded, ObliqueStep, Terrain25D
+
+SECOND_CONTACT_DEG = 20.0
+"""A second contact of a wheel must push in a direction this different from the first's (as planar)."""
+SECTION_MAX_BREAKPOINTS = 256
+"""Most breakpoints (profile vertices, step edges) of a section window (``RB25_SEC_MAX`` in C)."""
+
+
+def has_edges(terrain: Terrain25D) -> bool:
+    """True when the terrain has an edge the height field's contact misses: a vertical face (an oblique
+    step; an extruded profile with a vertical segment: step, ditch) or a kink of an extruded profile
+    (a slope's foot, a profile's vertex), where the planar wheel has two contacts at a concave corner."""
+    for comp in terrain.components:
+        if isinstance(comp, ObliqueStep):
+            return True
+        if isinstance(comp, Extruded):
+            t = comp.profile
+            d = t._p1 - t._p0
+            vertical = d[:, 0] == 0.0
+            if np.any(vertical) or len(np.unique(t._slope)) > 1:
+                return True
+    return False
+
+
+def check_section(terrain: Terrain25D, window_m: float) -> None:
+    """Raise when a section window of 2 ``window_m`` could hold more breakpoints than the C keeps."""
+    count = 0
+    for comp in terrain.components:
+        if isinstance(comp, ObliqueStep):
+            count += 1
+        elif isinstance(comp, Extruded):
+            x0 = np.unique(comp.profile._p0[1:, 0])
+            if len(x0):
+                hi = np.searchsorted(x0, x0 + 2.0 * window_m, side="right")
+                count += int(np.max(hi - np.arange(len(x0))))
+    if count > SECTION_MAX_BREAKPOINTS:
+        raise TerrainError(f"terrain '{terrain.spec[:80]}' has up to {count} vertices within "
+                           f"{2.0 * window_m:g} m, more than {SECTION_MAX_BREAKPOINTS} (the wheel's section window)")
+
+
+def section_contact_c() -> str:
+    """The C of the section contact ``terrain_sec`` (terrain25d.c, then section25d.c)."""
+    text = resources.files("rocker_bogie_sim.physics.spatial").joinpath("section25d.c").read_text(encoding="utf-8")
+    return (f"#define RB25_SECOND_COS {math.cos(math.radians(SECOND_CONTACT_DEG))!r}\n" + terrain25d_c() + "\n"
+            + text)
+
+
+def _prof_lim(rows: list[tuple[float, float, float]], xs: list[float], x: float, right: bool) -> float:
+    n = len(rows)
+    lo, hi = 0, n
+    if right:
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if xs[mid] <= x:
+                lo = mid + 1
+            else:
+                hi = mid
+    else:
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if xs[mid] < x:
+                lo = mid + 1
+            else:
+                hi = mid
+    i = min(max(lo - 1, 0), n - 1)
+    r = rows[i]
+    return r[1] + (x - r[0]) * r[2]
+
+
+def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, ...]]:
+    """(d1, n1x, n1y, n1z, d2, n2x, n2y, n2z) for a wheel centre (cx, cy, cz), a horizontal heading
+    (hx, hy) (not normalised) and the window W: the same arithmetic as ``terrain_sec`` in C."""
+    cos_sep = math.cos(math.radians(SECOND_CONTACT_DEG))
+    sqrt = math.sqrt
+    faces: list[tuple[int, Any]] = []  # (component index, ("profile", rows, xs) or ("oblique", payload))
+    for k, comp in enumerate(terrain.components):
+        if isinstance(comp, Extruded):
+            pay = comp.payload()
+            n = int(pay[0])
+            rows = [tuple(float(v) for v in pay[1 + 3 * i:4 + 3 * i]) for i in range(n)]
+            faces.append((k, ("profile", rows, [r[0] for r in rows])))
+        elif isinstance(comp, ObliqueStep):
+            faces.append((k, ("oblique", tuple(float(v) for v in comp.payload()))))
+    smooth = Terrain25D(tuple(c for c in terrain.components if not isinstance(c, (Extruded, ObliqueStep))))
+
+    def face_lim(cx: float, cy: float, ux: float, uy: float, s: float, right: bool, own: int, xb: float) -> float:
+        z = 0.0
+        for k, data in faces:
+            if data[0] == "profile":
+                x = xb if k == own else cx + s * ux
+                rx = right if ux > 0.0 else ((not right) if ux < 0.0 else True)
+                z += _prof_lim(data[1], data[2], x, rx)
+            else:
+                p = data[1]
+                if k == own:
+                    dd = ux * p[2] + uy * p[3]
+                    if (dd > 0.0) == right:
+                        z += p[0]
+                elif (cx + s * ux - p[1]) * p[2] + (cy + s * uy) * p[3] >= 0.0:
+                    z += p[0]
+        return z
+
+    def grad(x: float, y: float) -> tuple[float, float]:
+        _, gx, gy = terrain.evaluate(x, y)
+        return float(gx), float(gy)
+
+    def to_3d(cx: float, cy: float, ux: float, uy: float, o: tuple[float, float, float]) -> tuple[float, ...]:
+        sq = -o[0] * o[1]
+        gx, gy = grad(cx + sq * ux, cy + sq * uy)
+        ht = gy * ux - gx * uy
+        mx = o[1] * ux + o[2] * ht * uy
+        my = o[1] * uy - o[2] * ht * ux
+        mz = o[2]
+        inv = 1.0 / sqrt(mx * mx + my * my + mz * mz)
+        return o[0], mx * inv, my * inv, mz * inv
+
+    def section(cx: float, cy: float, cz: float, hx: float, hy: float, w: float) -> tuple[float, ...]:
+        hl = sqrt(hx * hx + hy * hy)
+        ux, uy = hx / hl, hy / hl
+        bps: list[tuple[float, float, int]] = []  # (s, x, component)
+        for k, data in faces:
+            if data[0] == "profile":
+                if ux == 0.0:
+                    continue
+                xs = data[2]
+                n = len(xs)
+                reach = w * abs(ux)
+                xa, xe = cx - reach, cx + reach
+                lo, hi = 0, n
+                while lo < hi:
+                    mid = (lo + hi) // 2
+                    if xs[mid] <= xa:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                i = max(lo, 1)
+                while i < n and xs[i] < xe:
+                    if xs[i] != xs[i - 1]:
+                        s = (xs[i] - cx) / ux
+                        if -w < s < w and len(bps) < SECTION_MAX_BREAKPOINTS:
+                            bps.append((s, xs[i], k))
+                    i += 1
+            else:
+                p = data[1]
+                dd = ux * p[2] + uy * p[3]
+                if dd != 0.0:
+                    s = -((cx - p[1]) * p[2] + cy * p[3]) / dd
+                    if -w < s < w and len(bps) < SECTION_MAX_BREAKPOINTS:
+                        bps.append((s, 0.0, k))
+        bps.sort(key=lambda b: b[0])  # stable, as the C insertion sort
+        h0, g0x, g0y = (float(v) for v in smooth.evaluate(cx, cy))
+        gs = g0x * ux + g0y * uy
+        verts: list[list[float]] = [[-w, face_lim(cx, cy, ux, uy, -w, True, -1, 0.0)]]
+        for s, xb, k in bps:
+            zl = face_lim(cx, cy, ux, uy, s, False, k, xb)
+            zr = face_lim(cx, cy, ux, uy, s, True, k, xb)
+            verts.append([s, zl])
+            if zr != zl:
+                verts.append([s, zr])
+        verts.append([w, face_lim(cx, cy, ux, uy, w, False, -1, 0.0)])
+        for v in verts:
+            v[1] += h0 + gs * v[0]
+        segs: list[tuple[float, ...]] = []
+        for a, b in itertools.pairwise(verts):
+            ax, az = a
+            dx, dz = b[0] - ax, b[1] - az
+            if dx == 0.0 and dz == 0.0:
+                continue
+            l2 = dx * dx + dz * dz
+            ln = sqrt(l2)
+            segs.append((ax, az, dx, dz, 1.0 / l2, -dz / ln, dx / ln))
+        px, py = 0.0, cz
+
+        def below() -> bool:
+            for s0, z0, dx, dz, _, _, _ in segs:
+                if dx > 0.0 and s0 <= px < s0 + dx:
+                    return py < z0 + (px - s0) / dx * dz
+            return False
+
+        def closest(seg: tuple[float, ...]) -> tuple[float, float, float, bool]:
+            ax, ay, dx, dy, inv, snx, sny = seg
+            t = ((px - ax) * dx + (py - ay) * dy) * inv
+            end = t <= 0.0 or t >= 1.0
+            if end:
+                t = 0.0 if t < 0.0 else 1.0
+                qx = ax + t * dx
+                qy = ay + t * dy
+            else:
+                h = (px - ax) * snx + (py - ay) * sny
+                qx = px - h * snx
+                qy = py - h * sny
+            return qx, qy, (px - qx) * (px - qx) + (py - qy) * (py - qy), end
+
+        def one(seg: tuple[float, ...], qx: float, qy: float, d2: float, at_end: bool) -> tuple[float, float, float]:
+            dist = sqrt(d2)
+            if dist > 1e-12:
+                nx, ny = (px - qx) / dist, (py - qy) / dist
+                inside = below() if at_end else nx * seg[5] + ny * seg[6] < 0.0
+                if inside:
+                    return -dist, -nx, -ny
+                return dist, nx, ny
+            return 0.0, seg[5], seg[6]
+
+        best = 1e300
+        bq: tuple[float, float, tuple[float, ...], bool] = (0.0, 0.0, segs[0], False)
+        cand = []
+        for seg in segs:
+            qx, qy, d2, end = closest(seg)
+            cand.append((qx, qy, d2, end, seg))
+            if d2 < best:
+                best, bq = d2, (qx, qy, seg, end)
+        o1 = one(bq[2], bq[0], bq[1], best, bq[3])
+        second = 1e300
+        cq = bq
+        found = False
+        sgn = 1.0 if o1[0] >= 0.0 else -1.0
+        for qx, qy, d2, end, seg in cand:
+            if d2 >= second or d2 > 1.0:
+                continue
+            dist = sqrt(d2)
+            if dist <= 1e-12:
+                continue
+            if ((px - qx) * o1[1] + (py - qy) * o1[2]) / dist * sgn > cos_sep:
+                continue
+            second, cq, found = d2, (qx, qy, seg, end), True
+        first = to_3d(cx, cy, ux, uy, o1)
+        if not found:
+            return (*first, 1e3, 0.0, 0.0, 1.0)
+        return (*first, *to_3d(cx, cy, ux, uy, one(cq[2], cq[0], cq[1], second, cq[3])))
+
+    return section

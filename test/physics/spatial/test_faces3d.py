@@ -1,0 +1,137 @@
+"""The spatial rover on terrain with vertical faces: the wheel's section contact against closed forms,
+C = Python bit for bit, and the planar rover at half the mass on the step and ditch scenarios."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rocker_bogie_sim.physics.scenario import load_scenario
+from rocker_bogie_sim.physics.simulate import detect_events, held_wheel, run_offline, stall_time
+from rocker_bogie_sim.physics.spatial.params3d import load_params3d
+from rocker_bogie_sim.physics.spatial.plant3d import build_model3d
+from rocker_bogie_sim.physics.spatial.run3d import inputs3d, run_spatial, start_state3d
+from rocker_bogie_sim.physics.spatial.section25d import has_edges, section_contact_function
+from rocker_bogie_sim.physics.spatial.terrain25d import parse_terrain25d
+
+P3 = load_params3d()
+R = P3.planar.wheel_radius_m
+W = 3.0 * R
+
+
+def test_only_terrain_with_faces_or_kinks_takes_the_section_contact():
+    for spec in ("step:height=0.1,start=1", "ditch:depth=0.1,width=0.4,start=1", "oblique_step:height=0.05",
+                 "slope:angle=30,start=1",
+                 "flat+oblique_step:height=0.05+rock:x=1,y=0,height=0.05,radius=0.2"):
+        assert has_edges(parse_terrain25d(spec)), spec
+    for spec in ("flat", "rock:x=1,y=0,height=0.05,radius=0.2", "flat+rough:rms=0.02"):
+        assert not has_edges(parse_terrain25d(spec)), spec
+
+
+def test_the_section_sees_a_face_its_edge_and_the_floor():
+    sec = section_contact_function(parse_terrain25d("step:height=0.3,start=1.0"))
+    # Centre 0.04 m before a face higher than the wheel: the face, normal -x; the floor, normal +z.
+    d1, nx, ny, nz, d2, mx, my, mz = sec(0.96, 0.25, 0.1, 1.0, 0.0, W)
+    assert d1 == pytest.approx(0.04, abs=1e-12) and (nx, ny, nz) == pytest.approx((-1.0, 0.0, 0.0))
+    assert d2 == pytest.approx(0.1, abs=1e-12) and (mx, my, mz) == pytest.approx((0.0, 0.0, 1.0))
+    # Centre above the floor, past the foot, below the edge's level and beyond it: the edge corner.
+    sec = section_contact_function(parse_terrain25d("step:height=0.05,start=1.0"))
+    d1, nx, _, nz, _, _, _, _ = sec(0.94, 0.0, 0.1, 1.0, 0.0, W)
+    assert d1 == pytest.approx(math.hypot(0.06, 0.05), abs=1e-12)
+    assert (nx, nz) == pytest.approx((-0.06 / d1, 0.05 / d1))
+    # Heading backwards (-x) the same geometry: the section is read along the heading.
+    assert sec(0.94, 0.0, 0.1, -1.0, 0.0, W)[:4] == pytest.approx((d1, nx, 0.0, nz))
+    # An oblique step at 30 deg: driving along x at y the face is met at x = start - y tan(30 deg).
+    sec = section_contact_function(parse_terrain25d("oblique_step:height=0.2,start=1.0,angle=30"))
+    y = 0.2
+    x_face = 1.0 - y * math.tan(math.radians(30.0))
+    d1, nx, ny, nz = sec(x_face - 0.05, y, 0.1, 1.0, 0.0, W)[:4]
+    assert d1 == pytest.approx(0.05, abs=1e-12) and (nx, ny, nz) == pytest.approx((-1.0, 0.0, 0.0))
+    # A smooth component rides on the section as its tangent: flat floor lifted by a wide rock's top.
+    sec = section_contact_function(parse_terrain25d("step:height=0.2,start=5.0+rock:x=1,y=0,height=0.03,radius=2"))
+    d1, nx, ny, nz = sec(1.0, 0.0, 0.12, 1.0, 0.0, W)[:4]
+    assert d1 == pytest.approx(0.09, abs=1e-12) and (nx, ny, nz) == pytest.approx((0.0, 0.0, 1.0))
+
+
+@pytest.fixture(scope="module")
+def step_model():
+    model = build_model3d(P3, parse_terrain25d(load_scenario("step").terrain.spec))
+    if model.native is None:
+        pytest.skip("no C compiler")
+    return model
+
+
+def test_c_and_python_agree_bit_for_bit_at_faces(step_model):
+    # A profile step, an oblique step and a rock together (every branch of the section), the rover
+    # placed so that its wheels meet faces and edges; random momenta, voltages and steering.
+    terrain = parse_terrain25d("step:height=0.1,start=0.962+oblique_step:height=0.04,start=0.4,angle=25"
+                               "+rock:x=0.1,y=-0.25,height=0.03,radius=0.2")
+    model = build_model3d(P3, terrain)
+    py = build_model3d(P3, terrain, native=False).compiled
+    x0 = start_state3d(step_model, 0.0)
+    rng = np.random.default_rng(5)
+    n, n_pr = len(x0), len(py.probes)
+    i_x = model.index("x_G")
+    for k in range(24):
+        x = x0 + rng.normal(0.0, 1e-3, n)
+        x[i_x] += 0.02 * k  # the front wheels sweep past the oblique step, then the step
+        x[: len(py.momentum_states)] += rng.normal(0.0, 0.05, len(py.momentum_states))
+        u = inputs3d(rng.uniform(-12, 12, 6), dict(zip(("AL", "AR", "CL", "CR"), rng.uniform(-1, 1, 4), strict=True)))
+        dx_c, dx_p = np.empty(n), np.empty(n)
+        pr_c, pr_p = np.empty(n_pr), np.empty(n_pr)
+        model.rhs(0.0, x, u, dx_c, pr_c)
+        py.rhs(0.0, x, u, dx_p, pr_p)
+        assert np.array_equal(dx_c, dx_p)
+        assert np.array_equal(pr_c, pr_p)
+
+
+def _compare(model, scenario: str, duration_s: float) -> dict[str, object]:
+    """Spatial (both sides identical, steering straight) against planar (half the mass): the checks."""
+    sc = load_scenario(scenario)
+    spatial = run_spatial(model, inputs3d(sc.voltage_v), duration_s, start_state3d(model, sc.x_rear_m))
+    planar = run_offline(P3.side_params(), sc.terrain, sc.voltage_v, duration_s, x_rear_m=sc.x_rear_m)
+    assert not spatial.error and not planar.error
+    t = planar.traj["t"]
+    assert np.allclose(spatial.t, t)
+    x3, x2 = spatial.state("x_G"), planar.traj["x_G"]
+    travelled = x2 - x2[0]
+    assert np.all(np.abs((x3 - x3[0]) - travelled) <= 0.01 * np.maximum(travelled, 1e-3))
+    m = P3.body.mass_kg
+    vx, vz = spatial.state("p_I_mx") / m, spatial.state("p_I_mz") / m
+    v3 = np.hypot(vx, vz) * np.sign(vx)  # as the planar v_G: the CoM's speed in the plane
+    v_mean = float(np.mean(np.abs(planar.traj["v_G"])))
+    assert np.max(np.abs(v3 - planar.traj["v_G"])) < 0.01 * v_mean
+    # Normal forces per wheel pair, every sample (steady and not): within 2 % of the pair's mean.
+    for w in ("A", "B", "C"):
+        n2 = planar.traj[f"N_{w}"]
+        for side in "LR":
+            assert np.max(np.abs(spatial.probe(f"N_{w}{side}") - n2)) < 0.02 * float(np.mean(n2))
+    rpy = spatial.rpy()
+    assert np.max(np.abs(rpy[:, 0])) < 1e-6 and np.max(np.abs(rpy[:, 2])) < 1e-6
+    assert np.max(np.abs(spatial.state("y_G"))) < 1e-6
+    tr3 = {"t": spatial.t, "x_G": x3, **{f"N_{w}": spatial.probe(f"N_{w}L") for w in "ABC"}}
+    ex3 = {f"alpha_{w}": spatial.probe(f"alpha_{w}L") for w in "ABC"}
+    events3 = [(e["time"], e["wheel"], e["what"]) for e in detect_events(tr3, ex3)]
+    events2 = [(e["time"], e["wheel"], e["what"]) for e in detect_events(planar.traj, planar.extra)]
+    assert events3 == events2
+    st3, st2 = stall_time(tr3), stall_time(planar.traj)
+    assert st3 == st2
+    held3 = held_wheel(tr3, {w: spatial.probe(f"alphaN_{w}L") for w in "ABC"}, st3) if st3 is not None else None
+    held2 = held_wheel(planar.traj, {w: planar.extra[f"alphaN_{w}"] for w in "ABC"}, st2) if st2 is not None else None
+    assert held3 == held2
+    return {"events": events2, "stall": st2, "held": held2}
+
+
+def test_step_reduces_to_the_planar_rover(step_model):
+    # The front wheel meets the 0.1 m face (thesis 6.4) and tops its edge within 3 s.
+    out = _compare(step_model, "step", 3.0)
+    assert [(w, what) for _, w, what in out["events"]] == [("front", "meets the obstacle"), ("front", "tops the edge")]
+
+
+def test_ditch_reduces_to_the_planar_rover_and_stalls_alike(step_model):
+    sc = load_scenario("ditch")
+    model = build_model3d(P3, parse_terrain25d(sc.terrain.spec))
+    out = _compare(model, "ditch", 8.0)
+    assert out["stall"] is not None  # the planar rover stalls in this ditch (thesis 6.5): so does the spatial
