@@ -74,3 +74,46 @@ def test_spatial_gif(tmp_path: Path):
     assert p.returncode == 0, p.stderr
     with Image.open(out / "animation.gif") as im:
         assert im.format == "GIF" and im.n_frames >= 5
+
+
+def test_spatial_runs_a_planar_scenario_by_name(tmp_path: Path):
+    out = tmp_path / "step"
+    p = run("simulate", "step", "--model", "spatial", "--duration", "0.5", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == "step" and summary["terrain"] == "step:height=0.1,start=0.962"
+    assert summary["voltage_v"] == 9.5 and summary["control"] == "open" and summary["error"] is None
+
+
+def test_spatial_speed_control_holds_the_commanded_speed(tmp_path: Path):
+    # Six wheel PI loops towards v / r: after the start the body moves at v (slip on flat ground is
+    # far below 1 %), whatever voltage that takes.
+    out = tmp_path / "speed"
+    p = run("simulate", "--model", "spatial", "--terrain", "flat", "--control", "speed", "--speed", "0.1",
+            "--duration", "2", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    with (out / "trajectory.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    data = {k: np.array([float(r[i]) for r in rows[1:]]) for i, k in enumerate(rows[0])}
+    late = data["t"] > 1.0
+    speed = np.polyfit(data["t"][late], data["x_G"][late], 1)[0]
+    assert abs(speed - 0.1) < 0.002
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["control"] == "speed" and summary["voltage_v"] is None
+
+
+@pytest.mark.parametrize(("args", "match"), [
+    (["--control", "climb"], "--control 'climb' is not available with --model spatial: use open or speed"),
+    (["--control", "speed", "--voltage", "5"], "--voltage is the constant-voltage run"),
+    (["step", "--terrain", "flat"], "give a scenario or --terrain, not both"),
+    (["nosuch"], "unknown scenario 'nosuch'"),
+    (["--friction", "0"], "--friction 0.0 is out of range"),
+])
+def test_bad_spatial_scenario_and_control_input_is_one_line_and_exit_2(tmp_path: Path, capsys, args, match):
+    # In process (the same main() as the command; the subprocess tests above cover the entry point).
+    from rocker_bogie_sim.cli import main
+
+    assert main(["simulate", "--model", "spatial", *args, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert match in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "o").exists()

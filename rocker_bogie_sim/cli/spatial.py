@@ -23,12 +23,13 @@ import numpy as np
 from ..errors import RockerBogieError
 from ..paths import check_output_dir
 from ..physics.params import config_file
+from ..physics.scenario import load_scenario
 from ..physics.spatial.kinematics3d import WHEELS3D, link_pitch, planar_rotation, quaternion_matrix
 from ..physics.spatial.params3d import CORNERS, SIDE_SIGN, SIDES, Rover3DParams, load_params3d
 from ..physics.spatial.plant3d import build_graph3d, build_model3d
 from ..physics.spatial.run3d import SpatialRun, inputs3d, run_spatial, start_state3d
 from ..physics.spatial.steering import corner_steering, radius_for_steer, wheel_name
-from ..physics.spatial.terrain25d import parse_terrain25d
+from ..physics.spatial.terrain25d import Terrain25D, parse_terrain25d
 
 NOMINAL_SPEED_M_S = 0.16
 """The planar rover's speed at its nominal voltage (the thesis' 16 cm/s, docs/model.md)."""
@@ -105,16 +106,42 @@ def _steering(args: argparse.Namespace, params: Rover3DParams, voltage_v: float)
     return volts, cmd.steer_rad, info
 
 
+SPATIAL_LAWS = ("open", "speed")
+"""The control laws of ``--model spatial``: open (constant voltages) and speed (six wheel speed loops)."""
+
+
+def _scenario3d(args: argparse.Namespace, params: Rover3DParams) -> tuple[str, Terrain25D, float, float, float]:
+    """(name, terrain, duration, voltage, x_rear) from a planar scenario or --terrain, with the options."""
+    if args.scenario and args.terrain:
+        raise RockerBogieError("give a scenario or --terrain, not both")
+    if args.scenario:
+        sc = load_scenario(args.scenario)
+        name, terrain = sc.name, parse_terrain25d(sc.terrain.spec)
+        duration, voltage, x_rear = sc.duration_s, sc.voltage_v, sc.x_rear_m
+    else:
+        name, terrain = "custom", parse_terrain25d(args.terrain or "flat")
+        duration, voltage, x_rear = DEFAULT_DURATION_S, params.planar.motor.nominal_voltage_v, 0.0
+    if args.duration is not None:
+        duration = args.duration
+    if args.voltage is not None:
+        voltage = args.voltage
+    return name, terrain, duration, voltage, x_rear
+
+
 def cmd_simulate_spatial(args: argparse.Namespace) -> int:
     out = Path(args.out)
     check_output_dir(out, "--out")
-    if args.scenario:
-        raise RockerBogieError("--model spatial takes --terrain SPEC (2.5D: docs/spatial.md), not a scenario")
     if args.bag:
         raise RockerBogieError("--bag is not available with --model spatial yet")
-    if getattr(args, "control", None) is not None or getattr(args, "oracle", False):
-        raise RockerBogieError("--control and --oracle are planar only: --model spatial drives open loop "
-                               "(--voltage, --steer, --yaw-rate)")
+    control = getattr(args, "control", None) or "open"
+    if control not in SPATIAL_LAWS:
+        raise RockerBogieError(f"--control '{control}' is not available with --model spatial: use "
+                               f"{' or '.join(SPATIAL_LAWS)}")
+    if getattr(args, "oracle", False):
+        raise RockerBogieError("--oracle is planar only (the spatial speed law reads no contact angles)")
+    if control == "speed" and args.voltage is not None:
+        raise RockerBogieError("--voltage is the constant-voltage run: with --control speed give --speed "
+                               "(and --voltage-limit)")
     params = params3d(args)
     if args.friction is not None:
         import dataclasses
@@ -122,16 +149,31 @@ def cmd_simulate_spatial(args: argparse.Namespace) -> int:
         planar = dataclasses.replace(params.planar, ground=dataclasses.replace(params.planar.ground,
                                                                                friction_coefficient=args.friction))
         params = dataclasses.replace(params, planar=planar)
-    terrain = parse_terrain25d(args.terrain or "flat")
-    duration = args.duration if args.duration is not None else DEFAULT_DURATION_S
-    voltage = args.voltage if args.voltage is not None else params.planar.motor.nominal_voltage_v
+    name, terrain, duration, voltage, x_rear = _scenario3d(args, params)
+    v_nom = params.planar.motor.nominal_voltage_v
+    if control == "speed":
+        # The commanded speed of the middle axle's midpoint: the open drive's reference speed at
+        # the voltage that gives it (the steering kinematics take it from there).
+        voltage = v_nom * args.speed / NOMINAL_SPEED_M_S
     volts, steer, info = _steering(args, params, voltage)
     model = build_model3d(params, terrain)
     if model.native is None:
         raise RockerBogieError("--model spatial needs the C engine: no C compiler works")
-    x0 = start_state3d(model, 0.0, steer=steer)
+    x0 = start_state3d(model, x_rear, steer=steer)
     wall = time.perf_counter()
-    run = run_spatial(model, inputs3d(volts, steer), duration, x0)
+    if control == "speed":
+        from ..control.spatial import run_speed_control3d
+
+        cmd = corner_steering(params, info["reference_speed_m_s"], info["yaw_rate_command_rad_s"])
+        run, held = run_speed_control3d(model, cmd.wheel_speed_rad_s, steer, duration, x0, args.control_rate,
+                                        args.voltage_limit)
+        info = {**info, "control": "speed", "speed_command_m_s": args.speed,
+                "wheel_speed_target_rad_s": {wheel_name(w): float(cmd.wheel_speed_rad_s[w]) for w in WHEELS3D},
+                "mean_wheel_voltage_v": {wheel_name(w): float(np.mean(held[:, k])) for k, w in enumerate(WHEELS3D)}}
+        del info["wheel_voltage_v"]
+    else:
+        run = run_spatial(model, inputs3d(volts, steer), duration, x0)
+        info = {**info, "control": "open"}
     wall = time.perf_counter() - wall
     traj = trajectory(run, params)
     out.mkdir(parents=True, exist_ok=True)
@@ -144,7 +186,8 @@ def cmd_simulate_spatial(args: argparse.Namespace) -> int:
     t_end = float(run.t[-1])
     yaw = np.unwrap(traj["yaw"])
     dist = float(np.sum(np.hypot(np.diff(traj["x_G"]), np.diff(traj["y_G"]))))
-    summary = {"model": "spatial", "terrain": terrain.spec, "voltage_v": voltage, "duration_s": t_end,
+    summary = {"model": "spatial", "scenario": name, "terrain": terrain.spec,
+               "voltage_v": voltage if control == "open" else None, "duration_s": t_end,
                "friction_coefficient": params.planar.ground.friction_coefficient, **info,
                "distance_m": dist, "mean_speed_m_s": dist / max(t_end, 1e-12),
                "mean_yaw_rate_rad_s": float((yaw[-1] - yaw[0]) / max(t_end, 1e-12)),
