@@ -117,3 +117,15 @@ def test_bad_spatial_scenario_and_control_input_is_one_line_and_exit_2(tmp_path:
     err = capsys.readouterr().err
     assert match in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "o").exists()
+
+
+def test_spatial_graph_is_rendered_as_a_picture(tmp_path: Path, capsys):
+    # Graphviz' dot when installed, else matplotlib: a picture either way, no DOT left instead.
+    from rocker_bogie_sim.cli import main
+
+    out = tmp_path / "g.png"
+    assert main(["graph", "--model", "spatial", "--out", str(out)]) == 0
+    data = out.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 50_000
+    assert not out.with_suffix(".dot").exists()
+    assert f"wrote {out}" in capsys.readouterr().out

@@ -263,11 +263,15 @@ def cmd_graph(args: argparse.Namespace) -> int:
     out = Path(args.out)
     check_output_file(out, "--out", (".svg", ".png", ".dot"))
     dot = shutil.which("dot")
-    if out.suffix.lower() != ".dot" and dot is None:
+    if out.suffix.lower() != ".dot" and dot is None and args.model != "spatial":
         check_output_file(out.with_suffix(".dot"), "--out")
     if args.model == "spatial":
-        from .spatial import graph_dot_spatial, params3d
+        from .spatial import graph_dot_spatial, params3d, render_graph_spatial
 
+        if out.suffix.lower() != ".dot" and dot is None:  # no Graphviz: drawn with matplotlib
+            render_graph_spatial(params3d(args), out)
+            print(f"wrote {out} (drawn with matplotlib: Graphviz' dot is not installed)")
+            return 0
         dot_text = graph_dot_spatial(params3d(args))
     else:
         dot_text = graph_dot(load_params(args.config))

@@ -266,3 +266,12 @@ def graph_dot_spatial(params: Rover3DParams) -> str:
     g = build_graph3d(params)
     g.assign_causality()
     return to_dot(g, "spatial_rover")
+
+
+def render_graph_spatial(params: Rover3DParams, out: Path) -> None:
+    """The spatial rover's bond graph drawn with matplotlib (no Graphviz): the sub-graphs and one wheel in full."""
+    from ..analysis.bond_graph_picture import render_bond_graph
+
+    g = build_graph3d(params)
+    g.assign_causality()
+    render_bond_graph(g, out, "The spatial rover's bond graph")
