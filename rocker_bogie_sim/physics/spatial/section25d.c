@@ -9,8 +9,8 @@
  *     s with jumps; their breakpoints (the profile's vertices, the step's edge) in the window are
  *     sorted, and at each one the left and right limits in s give one vertex, or two at a jump
  *     (a vertical segment: the face);
- *   - the smooth components (rock, rough, heightmap) are added as their tangent at s = 0 (the
- *     height and the slope along u under the wheel centre).
+ *   - the smooth components (rock, rough, heightmap) are added as their tangent: at s = 0 (under
+ *     the wheel centre), then, in a second pass, at the first pass's contact point.
  * Output o per slot (distance from the centre to the section, the 3D unit normal): (d1, n1x, n1y,
  * n1z, d2, n2x, n2y, n2z). The section's normal (n_s, n_z) is turned into 3D as
  * n_s u + n_z (z - h_t v), normalised, with v = (-u_y, u_x) and h_t = grad h . v at the contact
@@ -130,11 +130,10 @@ static void rb25_sec_3d(const double* T, double cx, double cy, double ux, double
     o[3] = mz * inv;
 }
 
-static void terrain_sec(const double* T, int nT, double cx, double cy, double cz, double hx, double hy, double W,
-                        double* o) {
-    (void)nT;
-    double hl = sqrt(hx * hx + hy * hy);
-    double ux = hx / hl, uy = hy / hl;
+/* One pass: the section with the smooth components' tangent at s = sl; o as terrain_sec's, *sq the
+ * section coordinate of the first slot's contact point. */
+static void rb25_sec_pass(const double* T, double cx, double cy, double cz, double ux, double uy, double W,
+                          double sl, double* o, double* sq) {
     double bs[RB25_SEC_MAX], bx[RB25_SEC_MAX];
     int bk[RB25_SEC_MAX];
     int nb = 0;
@@ -172,7 +171,7 @@ static void terrain_sec(const double* T, int nT, double cx, double cy, double cz
         bs[j + 1] = s; bx[j + 1] = x; bk[j + 1] = k;
     }
     double sm[3];
-    rb25_smooth(T, cx, cy, sm);
+    rb25_smooth(T, cx + sl * ux, cy + sl * uy, sm);
     double gs = sm[1] * ux + sm[2] * uy;
     double V[2 * (2 * RB25_SEC_MAX + 2)];
     int nv = 0;
@@ -184,7 +183,7 @@ static void terrain_sec(const double* T, int nT, double cx, double cy, double cz
         if (zr != zl) { V[2 * nv] = bs[i]; V[2 * nv + 1] = zr; ++nv; }
     }
     V[2 * nv] = W; V[2 * nv + 1] = rb25_face_lim(T, cx, cy, ux, uy, W, 0, -1, 0.0); ++nv;
-    for (int i = 0; i < nv; ++i) V[2 * i + 1] += sm[0] + gs * V[2 * i];
+    for (int i = 0; i < nv; ++i) V[2 * i + 1] += sm[0] + gs * (V[2 * i] - sl);
     double S[7 * (2 * RB25_SEC_MAX + 2)];
     int nS = 0;
     for (int i = 0; i + 1 < nv; ++i) {
@@ -216,9 +215,31 @@ static void terrain_sec(const double* T, int nT, double cx, double cy, double cz
         second = d2; cqx = qx; cqy = qy; ci = i; cend = end;
     }
     rb25_sec_3d(T, cx, cy, ux, uy, o1, o);
+    *sq = -o1[0] * o1[1];
     if (ci < 0) { o[4] = 1e3; o[5] = 0.0; o[6] = 0.0; o[7] = 1.0; }
     else {
         rb25_sec_one(S, nS, px, py, S + 7 * ci, cqx, cqy, second, cend, o2);
         rb25_sec_3d(T, cx, cy, ux, uy, o2, o + 4);
     }
+}
+
+static int rb25_has_smooth(const double* T) {
+    int count = (int)T[0];
+    const double* c = T + 1;
+    for (int k = 0; k < count; ++k) {
+        if ((int)c[0] >= 2) return 1;
+        c = c + 2 + (int)c[1];
+    }
+    return 0;
+}
+
+static void terrain_sec(const double* T, int nT, double cx, double cy, double cz, double hx, double hy, double W,
+                        double* o) {
+    (void)nT;
+    double hl = sqrt(hx * hx + hy * hy);
+    double ux = hx / hl, uy = hy / hl;
+    double sq;
+    rb25_sec_pass(T, cx, cy, cz, ux, uy, W, 0.0, o, &sq);
+    /* Smooth components: a second pass with their tangent at the first pass's contact point. */
+    if (rb25_has_smooth(T)) rb25_sec_pass(T, cx, cy, cz, ux, uy, W, sq, o, &sq);
 }

@@ -5,18 +5,18 @@ see a wall: a step's face is a jump of h, and the normal on either side of it is
 concave kink (a slope's foot) it has one contact where the planar wheel has two. On a terrain with
 faces or kinks (:func:`has_edges`: a planar step, ditch, slope or profile extruded across y, other
 than a single straight line; an ``oblique_step``) each wheel instead meets the **section** of the
-terrain in its plane, z = h(c + s u)
-along its horizontal heading u, as the planar model's wheel meets its profile
+terrain in its plane, z = h(c + s u) along its horizontal heading u, as the planar model's wheel
+meets its profile
 (:func:`..rover_model.terrain_contact_function`): the signed distance from the wheel centre to the
 section's polyline, with two contact slots (a wheel in the corner of a step touches the floor and the
 edge at once). The polyline is built over a window |s| < W around the centre (W > r: nothing
-farther can touch); the smooth components (rock, rough, heightmap) are added as their tangent
-under the centre. The section's normal becomes 3D with the terrain's lateral slope at the contact
-point (``section25d.c`` header).
+farther can touch); the smooth components (rock, rough, heightmap) are added as their tangent,
+under the centre and then (a second pass) at the first pass's contact point. The section's normal
+becomes 3D with the terrain's lateral slope at the contact point (``section25d.c`` header).
 
 Approximations (documented in docs/spatial.md): the wheel is the circle of radius r in the vertical
 plane through its centre along its heading (its tilt about the heading is left out of the section);
-the smooth components are linear across the wheel's footprint on such a terrain.
+the smooth components are linear across the wheel's footprint (their tangent at the contact point).
 
 Python (:func:`section_contact_function`, for the generated Python) and C (``section25d.c``, for the
 generated C) do the same arithmetic in the same order: bit for bit.
@@ -150,9 +150,18 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
         inv = 1.0 / sqrt(mx * mx + my * my + mz * mz)
         return o[0], mx * inv, my * inv, mz * inv
 
+    has_smooth = bool(smooth.components)
+
     def section(cx: float, cy: float, cz: float, hx: float, hy: float, w: float) -> tuple[float, ...]:
         hl = sqrt(hx * hx + hy * hy)
         ux, uy = hx / hl, hy / hl
+        out, sq = one_pass(cx, cy, cz, ux, uy, w, 0.0)
+        if has_smooth:  # a second pass with the smooth components' tangent at the contact point
+            out, sq = one_pass(cx, cy, cz, ux, uy, w, sq)
+        return out
+
+    def one_pass(cx: float, cy: float, cz: float, ux: float, uy: float, w: float,
+                 sl: float) -> tuple[tuple[float, ...], float]:
         bps: list[tuple[float, float, int]] = []  # (s, x, component)
         for k, data in faces:
             if data[0] == "profile":
@@ -184,7 +193,7 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
                     if -w < s < w and len(bps) < SECTION_MAX_BREAKPOINTS:
                         bps.append((s, 0.0, k))
         bps.sort(key=lambda b: b[0])  # stable, as the C insertion sort
-        h0, g0x, g0y = (float(v) for v in smooth.evaluate(cx, cy))
+        h0, g0x, g0y = (float(v) for v in smooth.evaluate(cx + sl * ux, cy + sl * uy))
         gs = g0x * ux + g0y * uy
         verts: list[list[float]] = [[-w, face_lim(cx, cy, ux, uy, -w, True, -1, 0.0)]]
         for s, xb, k in bps:
@@ -195,7 +204,7 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
                 verts.append([s, zr])
         verts.append([w, face_lim(cx, cy, ux, uy, w, False, -1, 0.0)])
         for v in verts:
-            v[1] += h0 + gs * v[0]
+            v[1] += h0 + gs * (v[0] - sl)
         segs: list[tuple[float, ...]] = []
         for a, b in itertools.pairwise(verts):
             ax, az = a
@@ -260,8 +269,9 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
                 continue
             second, cq, found = d2, (qx, qy, seg, end), True
         first = to_3d(cx, cy, ux, uy, o1)
+        sq = -o1[0] * o1[1]
         if not found:
-            return (*first, 1e3, 0.0, 0.0, 1.0)
-        return (*first, *to_3d(cx, cy, ux, uy, one(cq[2], cq[0], cq[1], second, cq[3])))
+            return (*first, 1e3, 0.0, 0.0, 1.0), sq
+        return (*first, *to_3d(cx, cy, ux, uy, one(cq[2], cq[0], cq[1], second, cq[3]))), sq
 
     return section

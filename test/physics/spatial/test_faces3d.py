@@ -4,6 +4,7 @@ C = Python bit for bit, and the planar rover at half the mass on the step and di
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -53,6 +54,22 @@ def test_the_section_sees_a_face_its_edge_and_the_floor():
     sec = section_contact_function(parse_terrain25d("step:height=0.2,start=5.0+rock:x=1,y=0,height=0.03,radius=2"))
     d1, nx, ny, nz = sec(1.0, 0.0, 0.12, 1.0, 0.0, W)[:4]
     assert d1 == pytest.approx(0.09, abs=1e-12) and (nx, ny, nz) == pytest.approx((0.0, 0.0, 1.0))
+
+
+def test_a_smooth_tilt_on_a_terrain_with_faces_gives_the_plane_distance_and_normal(tmp_path: Path):
+    # A heightmap plane z = a x beside a far step: the section is that line, the wheel centre's
+    # distance (c_z - a c_x) cos(theta) and the normal (-sin theta, 0, cos theta), tan theta = a.
+    a = 0.2
+    i = np.arange(41) * 0.1 - 2.0
+    np.save(tmp_path / "tilt.npy", a * i[None, :] + 0.0 * i[:, None])
+    terrain = parse_terrain25d(f"step:height=0.1,start=9+heightmap:{tmp_path / 'tilt.npy'},resolution=0.1,"
+                               "origin_x=-2,origin_y=-2")
+    sec = section_contact_function(terrain)
+    theta = math.atan(a)
+    cx, cz = 0.33, 0.2
+    d1, nx, ny, nz = sec(cx, 0.1, cz, 1.0, 0.0, W)[:4]
+    assert d1 == pytest.approx((cz - a * cx) * math.cos(theta), abs=1e-12)
+    assert (nx, ny, nz) == pytest.approx((-math.sin(theta), 0.0, math.cos(theta)), abs=1e-12)
 
 
 @pytest.fixture(scope="module")
