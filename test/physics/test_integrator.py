@@ -236,3 +236,28 @@ def test_scipy_bdf_on_the_c_backend_reaches_the_steady_speed():
     sol = solve_ivp(f, (0.0, 0.5), x0, method="BDF", rtol=1e-6, atol=1e-9, max_step=0.02)
     assert sol.success
     assert math.isclose(sol.y[model.index("p_I_mx"), -1] / PARAMS.mass_kg, 0.1592, rel_tol=2e-3)
+
+
+def test_rosenbrock_w_method_follows_the_closed_form_with_one_jacobian_for_many_steps():
+    """ROS34PW2 (``rbs_row``): the motor's closed form within the tolerance, a Jacobian per 30 steps at most."""
+    m, lib = _motor()
+    n = len(m.states)
+    cols, pat = jacobian_structure(m.equations, m.states)
+    geo = geometry_dependencies(m.equations, m.states, m.inputs, m.parameters)
+    ts = np.linspace(0.0, 0.5, 101)
+    x0 = np.zeros(n)
+    exact = _motor_closed_form(m, x0, ts, 12.0)
+    scale = np.abs(exact[1:]).max(axis=0) + 1e-12
+    errors = []
+    for rtol in (1e-5, 1e-7):
+        xs = np.empty((len(ts) - 1, n))
+        pr = np.empty((len(ts) - 1, len(m.probes)))
+        io, stats, x = np.array([0.0, 0.0, 0.0]), np.zeros(7, dtype=np.int64), x0.copy()
+        n_ok = lib.row(io, x, float(ts[-1]), np.array([[12.0]]), np.zeros(1), ts[1:], xs, pr, rtol,
+                       np.full(n, rtol * 1e-3), 0.02, cols, np.ascontiguousarray(pat), geo,
+                       np.zeros(0, dtype=np.int32), 1.0, 10**7, stats, 30)
+        assert stats[5] == 0 and n_ok == len(ts) - 1
+        assert stats[0] > 10 and stats[3] <= stats[0] / 30 + stats[1] + 1  # steps adapted, Jacobians reused
+        errors.append(float(np.max(np.abs(xs - exact[1:]) / scale)))
+    assert errors[0] < 1e-3
+    assert errors[1] < errors[0] / 5

@@ -77,10 +77,10 @@ def test_the_source_is_the_fixed_files_around_the_generated_part():
     helpers = terrain_contact_c()
     source = c_source(m.equations, m.states, m.inputs, m.parameters, helpers)
     gen = generated_c(m.equations, m.states, m.inputs, m.parameters)
-    header, steps, ros = (native.fixed_c(n) for n in ("rbs.h", "rbs_steps.c", "rbs_ros.c"))
+    header, steps, ros, row = (native.fixed_c(n) for n in ("rbs.h", "rbs_steps.c", "rbs_ros.c", "rbs_row.c"))
     assert source.index(header) < source.index(helpers) < source.index(gen)
     assert source.index(gen) < source.index(steps.split('#include "rbs.h"\n')[1])
-    assert source.endswith(ros.split('#include "rbs.h"\n')[1])
+    assert source.endswith("\n".join(f.replace('#include "rbs.h"\n', "") for f in (ros, row)))
     assert '#include "rbs.h"' not in source  # one translation unit, compiled from the cache folder
     assert helpers.startswith("#define SECOND_CONTACT_COS 0.9396926207859")
 

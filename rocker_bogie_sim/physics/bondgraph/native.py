@@ -8,11 +8,13 @@ runs: RODAS4 (or RODAS3), a forward-difference Jacobian at every step (columns g
 equations' structure, :func:`jacobian_structure`), the stage systems solved with the integrator
 rows (x' = p / m) eliminated, error control on rtol/atol (RMS norm, step rejection), and the
 samples from a cubic Hermite interpolant with their probes and blow-up checks, many steps per
-call. Without a C compiler everything still runs on the Python engine.
+call. :func:`NativeModel.row` (C ``rbs_row``, ``c/rbs_row.c``) is the same loop with the Rosenbrock-W
+method ROS34PW2, whose order holds with an approximate Jacobian: one Jacobian serves several steps
+(the spatial model's offline runs). Without a C compiler everything still runs on the Python engine.
 
 Like a compiler toolchain, in two steps. :func:`c_source` writes one translation unit: the fixed
-C, kept as files in ``c/`` (``rbs.h``: the interface; ``rbs_steps.c``, ``rbs_ros.c``: the
-loops), around the generated part (:func:`generated_c`: sizes, ``rbs_rhs``, ``rbs_rhs_g``) and
+C, kept as files in ``c/`` (``rbs.h``: the interface; ``rbs_steps.c``, ``rbs_ros.c``, ``rbs_row.c``:
+the loops), around the generated part (:func:`generated_c`: sizes, ``rbs_rhs``, ``rbs_rhs_g``) and
 the model's helpers (the rover's terrain contact, ``physics/terrain_contact.c``).
 :func:`build_native` compiles it with ``CFLAGS`` (``-Wall -Wextra``; the tests add ``-Werror``)
 into :func:`cache_dir` (``$ROCKER_BOGIE_CACHE``, default ``$XDG_CACHE_HOME/rocker_bogie_sim`` or
@@ -53,7 +55,7 @@ METHODS = {"rodas4": 0, "rodas3": 1}
 """The C integrator's Rosenbrock methods (``rbs_ros``): name -> number."""
 CFLAGS = ("-O3", "-fno-math-errno", "-Wall", "-Wextra")
 """Compiler flags of the runtime build (the sources compile without a warning: a test adds -Werror)."""
-_FIXED_C = ("rbs_steps.c", "rbs_ros.c")
+_FIXED_C = ("rbs_steps.c", "rbs_ros.c", "rbs_row.c")
 """The fixed C of the engine (``c/``), after the generated part, in this order; ``c/rbs.h`` first."""
 _INCLUDE_RBS = re.compile(r'^#include "rbs\.h"\n', re.M)
 
@@ -129,7 +131,7 @@ def c_source(ordered: list[Assign], states: list[str], inputs: list[str], params
              helpers: str) -> str:
     """The C source of a model, one translation unit: ``c/rbs.h``, the ``helpers`` (C functions the
     equations call: the rover's terrain contact), the generated part (:func:`generated_c`), then
-    the fixed-step loop and the Rosenbrock integrator (``c/rbs_steps.c``, ``c/rbs_ros.c``)."""
+    the fixed-step loop and the Rosenbrock integrators (``c/rbs_steps.c``, ``c/rbs_ros.c``, ``c/rbs_row.c``)."""
     fixed = [_INCLUDE_RBS.sub("", fixed_c(name)) for name in _FIXED_C]
     return "\n".join([fixed_c("rbs.h"), helpers, generated_c(ordered, states, inputs, params), *fixed])
 
@@ -325,6 +327,10 @@ def _load(library: str) -> ctypes.CDLL:
                             ctypes.c_double, _P, ctypes.c_double, _P, ctypes.c_int, _P, _P, _P,
                             ctypes.c_int, ctypes.c_double, ctypes.c_long, _P, _P, _P, ctypes.c_int]
     lib.rbs_ros.restype = ctypes.c_int
+    lib.rbs_row.argtypes = [_P, _P, ctypes.c_double, _P, _P, ctypes.c_int, _P, ctypes.c_int, _P, _P,
+                            ctypes.c_double, _P, ctypes.c_double, _P, ctypes.c_int, _P, _P, _P,
+                            ctypes.c_int, ctypes.c_double, ctypes.c_long, ctypes.c_int, _P, _P, _P, ctypes.c_int]
+    lib.rbs_row.restype = ctypes.c_int
     return lib
 
 
@@ -401,6 +407,18 @@ class NativeModel:
                          ts.ctypes.data, len(ts), xs.ctypes.data, pr.ctypes.data, rtol, atol.ctypes.data, h_max,
                          cols.ctypes.data, len(cols), pat.ctypes.data, geo_dep.ctypes.data, pen.ctypes.data, len(pen),
                          max_pen, budget, stats.ctypes.data, self._p_ptr, self._t_ptr, self._n_seg)
+
+    def row(self, io: np.ndarray, x: np.ndarray, t_end: float, u_tab: np.ndarray, u_t: np.ndarray, ts: np.ndarray,
+            xs: np.ndarray, pr: np.ndarray, rtol: float, atol: np.ndarray, h_max: float, cols: np.ndarray,
+            pat: np.ndarray, geo_dep: np.ndarray, pen: np.ndarray, max_pen: float, budget: int, stats: np.ndarray,
+            max_jac_age: int) -> int:
+        """As :meth:`ros`, with the Rosenbrock-W method ROS34PW2 (``rbs_row``, ``c/rbs_row.c``), which keeps
+        a Jacobian for up to ``max_jac_age`` accepted steps (a new one after a rejection or a shrinking step)."""
+        return self._lib.rbs_row(io.ctypes.data, x.ctypes.data, t_end, u_tab.ctypes.data, u_t.ctypes.data, len(u_t),
+                                 ts.ctypes.data, len(ts), xs.ctypes.data, pr.ctypes.data, rtol, atol.ctypes.data,
+                                 h_max, cols.ctypes.data, len(cols), pat.ctypes.data, geo_dep.ctypes.data,
+                                 pen.ctypes.data, len(pen), max_pen, budget, max_jac_age, stats.ctypes.data,
+                                 self._p_ptr, self._t_ptr, self._n_seg)
 
 
 def jacobian_structure(ordered: list[Assign], states: list[str]) -> tuple[np.ndarray, np.ndarray]:

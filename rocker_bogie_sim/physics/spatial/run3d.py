@@ -1,5 +1,7 @@
 """Offline runs of the spatial plant: the start state (settled, sunk to the static load) and the
-C Rosenbrock integrator of the planar model (``rbs_ros``), sampled at a fixed rate."""
+C Rosenbrock-W integrator (``rbs_row``, ROS34PW2: one finite-difference Jacobian serves up to
+:data:`MAX_JAC_AGE` steps), sampled at a fixed rate; ``method="rodas4"`` runs the planar model's
+RODAS4 (``rbs_ros``, a new Jacobian at every step) instead."""
 
 from __future__ import annotations
 
@@ -20,6 +22,11 @@ MOMENTUM_ATOL = 1e-7
 CHUNK_S = 0.25
 MAX_PENETRATION_M = 0.05
 CALL_BUDGET_PER_S = 2_000_000
+MAX_JAC_AGE = 30
+"""Accepted steps one Jacobian may serve in the W-method (a rejection with an older one takes a new one).
+The Jacobian (34 column groups of the 46 states) costs about 30 right-hand sides, a step 4: with a new
+Jacobian at every step a step costs about 40, with this reuse 6-10 (measured, docs/benchmarks.md)."""
+SPATIAL_METHODS = ("ros34pw2", "rodas4")
 
 
 def matrix_quaternion(R: np.ndarray) -> np.ndarray:
@@ -71,6 +78,9 @@ class SpatialRun:
     error: str = ""
     rhs_calls: int = 0
     steps: int = 0
+    rejected: int = 0
+    jacobians: int = 0
+    factorisations: int = 0
 
     def state(self, name: str) -> np.ndarray:
         return self.x[:, self.states.index(name)]
@@ -95,11 +105,15 @@ def inputs3d(voltage_v: float | np.ndarray, steer_rad: dict[str, float] | None =
 
 
 def run_spatial(model: SpatialModel, u: np.ndarray, duration_s: float, x0: np.ndarray, sample_hz: float = 200.0,
-                rtol: float = 1e-6, max_step_s: float = 0.02, method: str = "rodas4") -> SpatialRun:
-    """Integrate with constant inputs ``u`` (:func:`inputs3d`) from ``x0`` with the C integrator."""
+                rtol: float = 1e-6, max_step_s: float = 0.02, method: str = "ros34pw2",
+                max_jac_age: int = MAX_JAC_AGE) -> SpatialRun:
+    """Integrate with constant inputs ``u`` (:func:`inputs3d`) from ``x0`` with the C integrator
+    (``method``: one of :data:`SPATIAL_METHODS`; ``max_jac_age`` is the W-method's)."""
     native = model.native
     if native is None:
         raise RockerBogieError("the spatial plant's offline runs need the C engine (no C compiler works)")
+    if method not in SPATIAL_METHODS:
+        raise RockerBogieError(f"unknown spatial integrator '{method}'; allowed: {', '.join(SPATIAL_METHODS)}")
     if not (math.isfinite(duration_s) and 0.0 < duration_s <= 600.0):
         raise RockerBogieError(f"duration {duration_s} s is out of range: use 0 < duration <= 600")
     c = model.compiled
@@ -128,13 +142,18 @@ def run_spatial(model: SpatialModel, u: np.ndarray, duration_s: float, x0: np.nd
         k1 = min(n_samp, k + per_chunk)
         t_end = float(ts[k1])
         budget = int(CALL_BUDGET_PER_S * max(t_end - ts[k], 1.0 / sample_hz))
-        n_ok = native.ros(METHODS[method], io, x, t_end, u_tab, u_t, ts[k + 1:k1 + 1], xs[k + 1:k1 + 1],
-                          pr[k + 1:k1 + 1], rtol, atol, max_step_s, cols, pat, geo, pen, MAX_PENETRATION_M, budget,
-                          stats)
+        if method == "ros34pw2":
+            n_ok = native.row(io, x, t_end, u_tab, u_t, ts[k + 1:k1 + 1], xs[k + 1:k1 + 1], pr[k + 1:k1 + 1], rtol,
+                              atol, max_step_s, cols, pat, geo, pen, MAX_PENETRATION_M, budget, stats, max_jac_age)
+        else:
+            n_ok = native.ros(METHODS[method], io, x, t_end, u_tab, u_t, ts[k + 1:k1 + 1], xs[k + 1:k1 + 1],
+                              pr[k + 1:k1 + 1], rtol, atol, max_step_s, cols, pat, geo, pen, MAX_PENETRATION_M,
+                              budget, stats)
         status = int(stats[5])
         if status != 0:
             error = f"integrator stopped at t = {io[0]:.4f} s (status {status})"
         k += n_ok
     m = k + 1
     return SpatialRun(t=ts[:m], x=xs[:m], probes=pr[:m], states=list(c.states), probe_names=list(c.probes),
-                      error=error, rhs_calls=int(stats[2]), steps=int(stats[0]))
+                      error=error, rhs_calls=int(stats[2]), steps=int(stats[0]), rejected=int(stats[1]),
+                      jacobians=int(stats[3]), factorisations=int(stats[4]))

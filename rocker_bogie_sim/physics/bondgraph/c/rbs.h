@@ -1,10 +1,10 @@
 /* The fixed part of every generated model: what the generated code provides and what the
- * fixed C (rbs_steps.c, rbs_ros.c) exports.
+ * fixed C (rbs_steps.c, rbs_ros.c, rbs_row.c) exports.
  *
  * native.c_source assembles one translation unit, in this order:
  *   this header; the model's helpers (the rover's terrain contact, physics/terrain_contact.c);
  *   the generated part (native.generated_c): the sizes and the stage-system split below, then
- *   rbs_rhs and rbs_rhs_g; then rbs_steps.c and rbs_ros.c.
+ *   rbs_rhs and rbs_rhs_g; then rbs_steps.c, rbs_ros.c and rbs_row.c.
  *
  * The generated part defines:
  *   RBS_N    number of states                 RBS_NPR  number of probes
@@ -38,4 +38,9 @@ int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab
             const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,
             const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
             long budget, long* stats, const double* P, const double* Tseg, int nT);
+/* The adaptive Rosenbrock-W integrator, a Jacobian kept for up to max_jac_age steps (rbs_row.c). */
+int rbs_row(double* io, double* x, double t_end, const double* u_tab, const double* u_t, int n_ut,
+            const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,
+            const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
+            long budget, int max_jac_age, long* stats, const double* P, const double* Tseg, int nT);
 #endif
