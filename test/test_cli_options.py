@@ -62,6 +62,7 @@ def test_help_of_every_command_and_the_issues_bad_values_in_a_real_process():
     runs: list[tuple[list[str], str]] = [([name, "--help"], "") for name in subparsers()]
     runs += [(["bench", "--stepper-seconds", "0"], "--stepper-seconds"),  # was a ZeroDivisionError
              (["bench", "--stepper-seconds", "-5"], "--stepper-seconds"),  # was "-5086472x real time", exit 0
+             (["bench", "--model", "spatial", "--repeat", "0"], "--repeat"),
              (["can-emulator", "--protocol", "vesc", "--duration", "nan"], "--duration")]  # was: never stops
     with ThreadPoolExecutor(4) as pool:
         results = list(pool.map(lambda r: cli(*r[0]), runs))

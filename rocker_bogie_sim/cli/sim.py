@@ -34,6 +34,7 @@ from ..physics.simulate import (
     run_offline,
     start_state,
 )
+from ..physics.spatial.run3d import SPATIAL_METHODS
 from ..physics.terrain import parse_terrain
 
 
@@ -91,6 +92,12 @@ def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None
                     help=f"longest integrator step (s; default {MAX_STEP_S}, as the simulate command)")
     be.add_argument("--repeat", type=int, default=3, metavar="N",
                     help="runs of the C integrator per scenario; the best is reported (default 3)")
+    be.add_argument("--model", choices=("planar", "spatial"), default="planar",
+                    help="planar (default) or spatial: flat, slope30, step and a rough turn with the 3D rover, "
+                         "and its 1 kHz stepper")
+    be.add_argument("--integrator", dest="method3d", choices=SPATIAL_METHODS, default=SPATIAL_METHODS[0],
+                    help=f"spatial: the offline integrator (default {SPATIAL_METHODS[0]}, a Jacobian for several "
+                         "steps; rodas4: a new one at every step, for comparison)")
     be.set_defaults(func=cmd_bench)
 
 
@@ -288,6 +295,9 @@ def cmd_graph(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    if args.model == "spatial":
+        from .bench3d import cmd_bench_spatial
+        return cmd_bench_spatial(args)
     params = load_params(args.config)
     flat_model = build_model(params, parse_terrain("flat"))
     methods = [DEFAULT_METHOD, "lsoda"] if flat_model.native is not None else ["lsoda"]
