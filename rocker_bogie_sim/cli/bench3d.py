@@ -85,7 +85,8 @@ def run_bench3d(repeat: int = 1, stepper_seconds: float = 5.0, max_step_s: float
         ratios[case.name] = sim / best
         tries = max(run.steps + run.rejected, 1)
         out(f"  {case.name:<10} {sim:6.2f} s in {best:7.3f} s: {sim / best:8.1f}x real time  ({run.steps} steps, "
-            f"{run.rejected} rejected, {run.jacobians} Jacobians, {run.rhs_calls} rhs calls = "
+            f"{run.rejected} rejected, {run.jacobians} Jacobians + {run.momentum_jacobians} of the momenta, "
+            f"{run.rhs_calls} rhs calls = "
             f"{run.rhs_calls / tries:.1f} per step tried, {1e6 * best / max(run.rhs_calls, 1):.2f} us per rhs call)"
             + (f"  [{case.terrain}: {run.error}]" if run.error else ""))
     for name, spec in (("flat", "flat"), ("slope30", load_scenario("slope30").terrain.spec)):

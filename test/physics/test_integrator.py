@@ -252,7 +252,7 @@ def test_rosenbrock_w_method_follows_the_closed_form_with_one_jacobian_for_many_
     for rtol in (1e-5, 1e-7):
         xs = np.empty((len(ts) - 1, n))
         pr = np.empty((len(ts) - 1, len(m.probes)))
-        io, stats, x = np.array([0.0, 0.0, 0.0]), np.zeros(7, dtype=np.int64), x0.copy()
+        io, stats, x = np.array([0.0, 0.0, 0.0]), np.zeros(8, dtype=np.int64), x0.copy()
         n_ok = lib.row(io, x, float(ts[-1]), np.array([[12.0]]), np.zeros(1), ts[1:], xs, pr, rtol,
                        np.full(n, rtol * 1e-3), 0.02, cols, np.ascontiguousarray(pat), geo,
                        np.zeros(0, dtype=np.int32), 1.0, 10**7, stats, 30)

@@ -413,7 +413,8 @@ class NativeModel:
             pat: np.ndarray, geo_dep: np.ndarray, pen: np.ndarray, max_pen: float, budget: int, stats: np.ndarray,
             max_jac_age: int) -> int:
         """As :meth:`ros`, with the Rosenbrock-W method ROS34PW2 (``rbs_row``, ``c/rbs_row.c``), which keeps
-        a Jacobian for up to ``max_jac_age`` accepted steps (a new one after a rejection or a shrinking step)."""
+        a Jacobian for up to ``max_jac_age`` accepted steps (after a rejection a new one, or new momentum columns
+        only); ``stats`` has 8 entries, [7] counting the momentum-only refreshes."""
         return self._lib.rbs_row(io.ctypes.data, x.ctypes.data, t_end, u_tab.ctypes.data, u_t.ctypes.data, len(u_t),
                                  ts.ctypes.data, len(ts), xs.ctypes.data, pr.ctypes.data, rtol, atol.ctypes.data,
                                  h_max, cols.ctypes.data, len(cols), pat.ctypes.data, geo_dep.ctypes.data,

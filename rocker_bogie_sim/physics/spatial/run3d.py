@@ -23,7 +23,8 @@ CHUNK_S = 0.25
 MAX_PENETRATION_M = 0.05
 CALL_BUDGET_PER_S = 2_000_000
 MAX_JAC_AGE = 30
-"""Accepted steps one Jacobian may serve in the W-method (a rejection with an older one takes a new one).
+"""Accepted steps one Jacobian may serve in the W-method (a rejection with an older one takes a new one, or
+new momentum columns only while its position columns are younger than 10 steps, ``c/rbs_row.c``).
 The Jacobian (34 column groups of the 46 states) costs about 30 right-hand sides, a step 4: with a new
 Jacobian at every step a step costs about 40, with this reuse 6-10 (measured, docs/benchmarks.md)."""
 SPATIAL_METHODS = ("ros34pw2", "rodas4")
@@ -81,6 +82,7 @@ class SpatialRun:
     rejected: int = 0
     jacobians: int = 0
     factorisations: int = 0
+    momentum_jacobians: int = 0  # the W-method's refreshes of the momentum columns only
 
     def state(self, name: str) -> np.ndarray:
         return self.x[:, self.states.index(name)]
@@ -134,7 +136,7 @@ def run_spatial(model: SpatialModel, u: np.ndarray, duration_s: float, x0: np.nd
     cols, pat, geo, pen = native.rbs_indices
     atol = np.array([MOMENTUM_ATOL if s.startswith("p_I_") and not s.startswith("p_I_L") else ATOL for s in c.states])
     io = np.zeros(3)
-    stats = np.zeros(7, dtype=np.int64)
+    stats = np.zeros(8, dtype=np.int64)  # rbs_row: [7] momentum-only Jacobians
     x = np.array(x0, dtype=float)
     per_chunk = max(1, round(CHUNK_S * sample_hz))
     k, error = 0, ""
@@ -156,4 +158,4 @@ def run_spatial(model: SpatialModel, u: np.ndarray, duration_s: float, x0: np.nd
     m = k + 1
     return SpatialRun(t=ts[:m], x=xs[:m], probes=pr[:m], states=list(c.states), probe_names=list(c.probes),
                       error=error, rhs_calls=int(stats[2]), steps=int(stats[0]), rejected=int(stats[1]),
-                      jacobians=int(stats[3]), factorisations=int(stats[4]))
+                      jacobians=int(stats[3]), factorisations=int(stats[4]), momentum_jacobians=int(stats[7]))

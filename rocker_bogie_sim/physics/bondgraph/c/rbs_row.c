@@ -7,10 +7,46 @@
  *
  * When a new Jacobian is taken (at the next step's base point):
  *   - it has served max_jac_age accepted steps;
- *   - a step was rejected with a Jacobian older than that step.
+ *   - a step was rejected with a Jacobian older than that step: then, if the whole Jacobian is younger
+ *     than RBS_W_GEO_AGE accepted steps, only its momentum columns are taken anew. Those carry what
+ *     changes fast along a run (the friction's and the contact damping's slopes, which follow the
+ *     slip and the penetration rates); the position columns (the ground's and the stops' stiffness in
+ *     the current geometry) change with the pose, slowly. A momentum column reuses the geometry
+ *     (rbs_rhs_g): the 19 groups of the rover's 25 momenta cost about 40 % of the whole Jacobian.
  * The factorisation of W = I/(h gamma) - J is kept while the step size stays (a proposal within
  * [1, 1.2] of the step keeps the step). A step cut to land on t_end does not lower the next one. */
 #include "rbs.h"
+
+/* The Jacobian's columns of the momenta only (the groups no geometry depends on), the others kept:
+ * one f evaluation per group with the geometry reused (rbs_fg, reuse 1; G holds x's geometry). */
+static void rbs_jac_momenta(rbs_ctx* c, double t, const double* x, const double* f0, const int* cols, int ncol,
+                            const int* pat, const int* geo_dep, double* G, double* J) {
+    double xp[RBS_N], fp[RBS_N], d[RBS_N];
+    memcpy(xp, x, sizeof xp);
+    for (int q = 0; q < ncol;) {
+        int cnt = cols[q];
+        const int* g = cols + q + 1;
+        int reuse = 1;
+        for (int k = 0; k < cnt; ++k) if (geo_dep[g[k]]) reuse = 0;
+        if (reuse) {
+            for (int k = 0; k < cnt; ++k) {
+                int j = g[k];
+                double dj = 1.4901161193847656e-08 * fmax(fabs(x[j]), 1e-3);
+                xp[j] = x[j] + dj;
+                d[j] = xp[j] - x[j];
+            }
+            rbs_fg(c, t, xp, fp, G, 1);
+            for (int k = 0; k < cnt; ++k) {
+                int j = g[k];
+                for (int i = 0; i < RBS_N; ++i) if (pat[i * RBS_N + j]) J[i * RBS_N + j] = (fp[i] - f0[i]) / d[j];
+                xp[j] = x[j];
+            }
+        }
+        q += cnt + 1;
+    }
+}
+
+#define RBS_W_GEO_AGE 10
 
 static void rbs_w_tableau(rbs_tab* T) {
     static const double a[6] = {2.0, 1.4192173174557652, -0.25923221167296978, 4.1847604823191613,
@@ -26,7 +62,8 @@ static void rbs_w_tableau(rbs_tab* T) {
     for (int i = 0; i < 4; ++i) { T->al[i] = al[i]; T->ga[i] = ga[i]; T->M[i] = m[i]; T->E[i] = e[i]; T->newf[i] = 1; }
 }
 
-/* The arguments, io and stats as rbs_ros's; max_jac_age: accepted steps a Jacobian may serve (>= 1). */
+/* The arguments and io as rbs_ros's; max_jac_age: accepted steps a Jacobian may serve (>= 1); stats as
+ * rbs_ros's with [3] the whole Jacobians and [7] the momentum-only ones (8 entries). */
 int rbs_row(double* io, double* x, double t_end, const double* u_tab, const double* u_t, int n_ut,
             const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,
             const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
@@ -44,6 +81,8 @@ int rbs_row(double* io, double* x, double t_end, const double* u_tab, const doub
     double dinv[RBS_N] = {0};  /* written by rbs_factor before any use */
     int k_s = 0, status = 0, reject_last = 0;
     int jac_age = -1;  /* accepted steps since the Jacobian (-1: none yet) */
+    int geo_age = 0;   /* accepted steps since the last whole Jacobian */
+    long njac_m = 0;
     long acc = 0, rej = 0, njac = 0, nlu = 0;
     double h_lu = -1.0;
     if (max_jac_age < 1) max_jac_age = 1;
@@ -64,8 +103,14 @@ int rbs_row(double* io, double* x, double t_end, const double* u_tab, const doub
         if (h >= rem || rem - h < 0.01 * h) h = rem;  /* no sliver before the end */
         if (h < 1e-14 * fmax(1.0, fabs(t))) { status = 3; break; }
         if (jac_age < 0 || (jac_age > 0 && (reject_last || jac_age >= max_jac_age))) {
-            rbs_jac(&c, t, x, f0, cols, ncol, pat, geo_dep, geo, J);
-            njac++; jac_age = 0; h_lu = -1.0;
+            if (jac_age >= 0 && geo_age < RBS_W_GEO_AGE && reject_last) {
+                rbs_jac_momenta(&c, t, x, f0, cols, ncol, pat, geo_dep, geo, J);
+                njac_m++;
+            } else {
+                rbs_jac(&c, t, x, f0, cols, ncol, pat, geo_dep, geo, J);
+                njac++; geo_age = 0;
+            }
+            jac_age = 0; h_lu = -1.0;
         }
         double g = 1.0 / (h * tab.ga[0]);
         if (h != h_lu) {
@@ -123,7 +168,7 @@ int rbs_row(double* io, double* x, double t_end, const double* u_tab, const doub
             memcpy(x, y1, sizeof y1);
             memcpy(f0, f1, sizeof f1);
             t = t1;
-            acc++; jac_age++;
+            acc++; jac_age++; geo_age++;
             if (reject_last && fac > 1.0) fac = 1.0;
             reject_last = 0;
             if (fac >= 1.0 && fac <= 1.2) fac = 1.0;  /* keep the step, and its factorisation */
@@ -152,5 +197,6 @@ int rbs_row(double* io, double* x, double t_end, const double* u_tab, const doub
     io[0] = t; io[1] = h;
     stats[0] += acc; stats[1] += rej; stats[2] += c.calls; stats[3] += njac; stats[4] += nlu;
     stats[5] = status; stats[6] = n_ok;
+    stats[7] += njac_m;
     return n_ok;
 }
