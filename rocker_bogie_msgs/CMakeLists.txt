@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ContactForces.msg"
   "msg/MotorStates.msg"
   "msg/PlantStatus.msg"
+  "msg/SteeringAngles.msg"
   DEPENDENCIES std_msgs
 )
 

@@ -86,9 +86,13 @@ CAN = _table(
 CAN_PREFIX = "can."
 
 PLANT = _table(
-    Option("rover_config", "", "rover YAML path ('' = the installed config/rover.yaml)", read_only=True),
+    Option("model", "planar", "planar (three wheel pairs, drives straight) | spatial (six wheels, corner steering; "
+                              "backend sim only)", read_only=True),
+    Option("rover_config", "", "rover YAML path ('' = the installed config/rover.yaml, spatial: config/rover3d.yaml)",
+           read_only=True),
     Option("terrain", "flat", "terrain spec: flat | slope:angle=30,start=1.0 | step:height=0.1,start=1.0 | "
-                              "ditch:... | profile:PATH.csv", read_only=True),
+                              "ditch:... | profile:PATH.csv; spatial: the 2.5D specs (rock:..., rough:..., "
+                              "oblique_step:..., heightmap:PATH, combined with +)", read_only=True),
     Option("x_rear_m", 0.0, "rear wheel x at the start and after reset", "m", -1000.0, 1000.0,
            fixed_while_running=True),
     Option("physics_rate_hz", 1000.0, "fixed physics step rate", "Hz", 100.0, 10000.0, fixed_while_running=True),
@@ -130,7 +134,9 @@ CONTROLLER = _table(
            lo_open=True),
     Option("imu_timeout_s", 0.5, "0 V when no valid imu came for this long (the modes that estimate contact angles)",
            "s", 0.0, lo_open=True),
-    Option("mode", "speed", "control law: open | speed | coordinated | traction | climb (docs/control.md)",
+    Option("mode", "speed", "control law: open | speed | coordinated | traction | climb (docs/control.md); "
+                            "model spatial: speed (corner steering) | skid", read_only=True),
+    Option("model", "planar", "planar | spatial (six wheels and corner steering, as the plant's model)",
            read_only=True),
     Option("stamped", False, "cmd_vel is TwistStamped", read_only=True),
 )

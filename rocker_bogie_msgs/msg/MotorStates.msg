@@ -1,6 +1,6 @@
 # Drive motor states, one entry per wheel (same order as names).
 std_msgs/Header header
-# Wheel names: front, middle, rear.
+# Wheel names: front, middle, rear (planar); front_left, front_right, middle_left, ... (spatial).
 string[] names
 # Armature current, in amperes.
 float64[] current

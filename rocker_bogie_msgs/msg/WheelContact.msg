@@ -1,6 +1,6 @@
 # Ground contact of one wheel (planar model), in the contact frame: tangent t = (cos a, sin a),
 # outward normal n = (-sin a, cos a), with a the contact angle in the rover's plane.
-# Wheel name: front, middle or rear.
+# Wheel name: front, middle or rear (planar); front_left, ..., rear_right (spatial).
 string wheel
 # Normal force of the ground on the wheel, in newtons (>= 0; all contacts of the wheel summed).
 float64 normal_force
@@ -12,3 +12,9 @@ float64 contact_angle
 float64 slip
 # True while the ground carries the wheel.
 bool in_contact
+# Added at the end for the spatial model (older bags, which carry their own definition, stay readable);
+# 0 in the planar model. Lateral force of the ground on the wheel along n x t (t the rolling
+# direction in the tangent plane), in newtons.
+float64 lateral_force
+# Contact point in the odom frame (x, y, z), in metres.
+float64[3] contact_point

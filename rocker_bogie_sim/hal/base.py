@@ -30,6 +30,7 @@ from .errors import BackendFault, LifecycleError
 if TYPE_CHECKING:
     from ..physics.params import RoverParams
     from ..physics.plant import Snapshot
+    from ..physics.spatial.simplant3d import Snapshot3D
 
 N_WHEELS = 3
 
@@ -66,7 +67,7 @@ class Feedback:
     rocker_rate_rad_s: float | None = None
     bogie_rate_rad_s: float | None = None
     fault: str | None = None  # why the backend is in FAULT, else None
-    snapshot: Snapshot | None = None  # the full simulated state (sim backend only)
+    snapshot: Snapshot | Snapshot3D | None = None  # the full simulated state (sim backends only)
     commanded_v: tuple[float, ...] = field(default=(0.0, 0.0, 0.0))  # the voltages actually applied (V)
 
 
@@ -75,6 +76,8 @@ class Backend(ABC):
 
     name: ClassVar[str] = "abstract"
     simulated: ClassVar[bool] = False  # True: update() integrates simulated time
+    wheel_names: ClassVar[tuple[str, ...]] = WHEEL_ORDER  # the drive wheels write() and read() carry, in order
+    steered: ClassVar[tuple[str, ...]] = ()  # the wheels with a steering servo (steer()), in order
 
     @classmethod
     @abstractmethod
@@ -85,7 +88,8 @@ class Backend(ABC):
     def __init__(self) -> None:
         self._state = State.UNCONFIGURED
         self._fault: str | None = None
-        self._volts: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._volts: tuple[float, ...] = (0.0,) * len(self.wheel_names)
+        self.steer_rad: list[float] = [0.0] * len(self.steered)  # the last steering commands (rad)
 
     # ----------------------------------------------------------------- lifecycle
     @property
@@ -111,7 +115,7 @@ class Backend(ABC):
     def deactivate(self) -> None:
         """Zero every wheel and stop accepting commands (communication stays up)."""
         if self._state in (State.ACTIVE, State.FAULT):
-            self._volts = (0.0, 0.0, 0.0)
+            self._volts = (0.0,) * len(self.wheel_names)
             self._deactivate()
             self._state = State.INACTIVE
 
@@ -134,17 +138,22 @@ class Backend(ABC):
 
     # ----------------------------------------------------------------- cycle
     def write(self, volts: Sequence[float]) -> None:
-        """Command each wheel's motor voltage (V), in WHEEL_ORDER. Raises BackendFault in FAULT."""
+        """Command each wheel's motor voltage (V), in the order of ``wheel_names``. Raises BackendFault in FAULT."""
         if self._state is State.FAULT:
             raise BackendFault(f"backend '{self.name}' is in fault ({self._fault}); reset_fault() first")
         self._require({State.ACTIVE}, "write")
-        if len(volts) != N_WHEELS:
-            raise ValueError(f"volts has {len(volts)} entries, expected {N_WHEELS} ({', '.join(WHEEL_ORDER)})")
+        if len(volts) != len(self.wheel_names):
+            raise ValueError(f"volts has {len(volts)} entries, expected {len(self.wheel_names)} "
+                             f"({', '.join(self.wheel_names)})")
         for k, v in enumerate(volts):
             if not math.isfinite(v):
-                raise ValueError(f"volts[{k}] ({WHEEL_ORDER[k]}) = {v} is not finite")
-        self._volts = (float(volts[0]), float(volts[1]), float(volts[2]))
+                raise ValueError(f"volts[{k}] ({self.wheel_names[k]}) = {v} is not finite")
+        self._volts = tuple(float(v) for v in volts)
         self._write(self._volts)
+
+    def steer(self, angles_rad: Sequence[float]) -> None:
+        """Command each steering servo's angle (rad), in the order of ``steered``."""
+        raise LifecycleError(f"backend '{self.name}' has no steering servos")
 
     def update(self, t_s: float, max_steps: int) -> bool:
         """Bring the backend up to time ``t_s`` (sim: integrate; hardware: poll the bus and check
@@ -190,7 +199,7 @@ class Backend(ABC):
         if self._state is State.FAULT:
             return
         self._fault = why
-        self._volts = (0.0, 0.0, 0.0)
+        self._volts = (0.0,) * len(self.wheel_names)
         self._state = State.FAULT
         self._zero_outputs()
 
@@ -216,7 +225,7 @@ class Backend(ABC):
         return True
 
     @abstractmethod
-    def _write(self, volts: tuple[float, float, float]) -> None: ...
+    def _write(self, volts: tuple[float, ...]) -> None: ...
 
     @abstractmethod
     def _read(self) -> Feedback: ...

@@ -148,7 +148,7 @@ class CanBackend(Backend):
         self._allowed_ids: set[int] = set()
         self._tokens = 2.0
         self._token_t = -math.inf
-        self._pending: tuple[float, float, float] | None = None
+        self._pending: tuple[float, ...] | None = None
         self._last_zero_s = -math.inf
         self._started_s = 0.0
         self._bus_error: str | None = None
@@ -171,7 +171,7 @@ class CanBackend(Backend):
         """Decode one protocol frame; True if it was feedback of a configured wheel. May raise FrameError."""
 
     @abstractmethod
-    def _command_frames(self, volts: tuple[float, float, float]) -> list[can.Message]:
+    def _command_frames(self, volts: tuple[float, ...]) -> list[can.Message]:
         """The frames of one command tick."""
 
     @abstractmethod
@@ -237,7 +237,7 @@ class CanBackend(Backend):
         return True
 
     # ----------------------------------------------------------------- cycle hooks
-    def _write(self, volts: tuple[float, float, float]) -> None:
+    def _write(self, volts: tuple[float, ...]) -> None:
         now = self._clock()
         self._poll(now)  # the newest feedback first: a command computed from it (ODrive torque) is no older
         self._pending = volts

@@ -16,6 +16,7 @@ from .base import WHEEL_ORDER
 SIM_TIME_REFUSED = ("the plant is the clock (its timer runs on the wall clock; with real_time_factor != 1 it "
                     "publishes /clock for the other nodes)")
 FIXED_WHILE_RUNNING = tuple(name for name, o in schema.PLANT.items() if o.fixed_while_running)
+MODELS = ("planar", "spatial")
 RANGE_CHECKED = tuple(name for name, o in schema.PLANT.items() if o.ranged)
 
 
@@ -43,6 +44,11 @@ def startup_problem(cfg: Mapping[str, Any], backends: Iterable[str]) -> str | No
     names = sorted(backends)
     if cfg["backend"] not in names:
         return f"parameter 'backend' = '{cfg['backend']}' is unknown; available: {', '.join(names)}"
+    if cfg.get("model", "planar") not in MODELS:
+        return f"parameter 'model' = '{cfg['model']}' is unknown; allowed: {', '.join(MODELS)}"
+    if cfg.get("model", "planar") == "spatial" and cfg["backend"] != "sim":
+        return (f"parameter 'model' = 'spatial' runs with backend 'sim' only (backend '{cfg['backend']}' drives "
+                f"the planar rover's three wheel pairs)")
     ids = list(cfg["can.ids"])
     if len(ids) != len(WHEEL_ORDER):
         return f"parameter 'can.ids' has {len(ids)} entries, expected {len(WHEEL_ORDER)} ({', '.join(WHEEL_ORDER)})"
@@ -60,27 +66,48 @@ def change_problem(name: str, value: Any) -> str | None:
     return range_problem(name, value) if name in RANGE_CHECKED else None
 
 
-def validate_command(names: list[str], volts: list[float]) -> str | None:
-    """Why a WheelVoltages command is malformed (one line), or None if it is fine."""
+def validate_command(names: list[str], volts: list[float], wheels: Sequence[str] = WHEEL_ORDER) -> str | None:
+    """Why a WheelVoltages command for ``wheels`` is malformed (one line), or None if it is fine."""
     if len(names) != len(volts):
         return f"names has {len(names)} entries but volts has {len(volts)}"
-    if len(volts) != len(WHEEL_ORDER):
-        return f"expected {len(WHEEL_ORDER)} wheels ({', '.join(WHEEL_ORDER)}), got {len(volts)}"
+    if len(volts) != len(wheels):
+        return f"expected {len(wheels)} wheels ({', '.join(wheels)}), got {len(volts)}"
+    return _names_problem(names, wheels, "wheel") or _finite_problem(volts, "volts")
+
+
+def _names_problem(names: Sequence[str], allowed: Sequence[str], what: str) -> str | None:
     for name in names:
-        if name not in WHEEL_ORDER:
-            return f"unknown wheel '{name}'; allowed: {', '.join(WHEEL_ORDER)}"
+        if name not in allowed:
+            return f"unknown {what} '{name}'; allowed: {', '.join(allowed)}"
     if len(set(names)) != len(names):
-        return f"wheel names repeat: {', '.join(names)}"
-    for k, v in enumerate(volts):
-        if not math.isfinite(v):
-            return f"volts[{k}] = {v} is not finite"
+        return f"{what} names repeat: {', '.join(names)}"
     return None
 
 
-def command_volts(names: Sequence[str], volts: Sequence[float], limit_v: float) -> list[float]:
-    """A valid command's voltages in WHEEL_ORDER, clamped to +-limit_v."""
+def _finite_problem(values: Sequence[float], field: str) -> str | None:
+    for k, v in enumerate(values):
+        if not math.isfinite(v):
+            return f"{field}[{k}] = {v} is not finite"
+    return None
+
+
+def validate_steering(names: list[str], angles: list[float], steered: Sequence[str]) -> str | None:
+    """Why a SteeringAngles command is malformed (one line), or None. A subset of ``steered`` may be
+    sent (the others hold); at least one."""
+    if not steered:
+        return "this rover has no steering servos (model planar)"
+    if len(names) != len(angles):
+        return f"names has {len(names)} entries but angles has {len(angles)}"
+    if not names:
+        return f"no steering angles; send some of {', '.join(steered)}"
+    return _names_problem(names, steered, "steered wheel") or _finite_problem(angles, "angles")
+
+
+def command_volts(names: Sequence[str], volts: Sequence[float], limit_v: float,
+                  wheels: Sequence[str] = WHEEL_ORDER) -> list[float]:
+    """A valid command's voltages in the order of ``wheels``, clamped to +-limit_v."""
     by_name = dict(zip(names, volts, strict=True))
-    return [max(-limit_v, min(limit_v, by_name[w])) for w in WHEEL_ORDER]
+    return [max(-limit_v, min(limit_v, by_name[w])) for w in wheels]
 
 
 def backend_options(cfg: Mapping[str, Any], simulated: bool) -> dict[str, Any]:

@@ -82,3 +82,45 @@ def planar_from_ros(q_xyzw: tuple[float, float, float, float], angular_y: float,
     sin_p = 2.0 * (w * y - z * x)
     pitch = -math.asin(max(-1.0, min(1.0, sin_p))) if math.isfinite(sin_p) else math.nan  # NaN stays NaN
     return pitch, -angular_y, accel_xyz[0], accel_xyz[2]
+
+
+class SpatialImu:
+    """The spatial rover's IMU at G, in ``base_link``: the body orientation (the odometry's quaternion), the
+    body rates, and the specific force R^T (a_G + (0, 0, g)) (at rest on flat ground (0, 0, g)), a_G from the
+    change of the CoM's world velocity between readings as in :class:`ImuModel` (0 at the first reading and
+    after a reset). The ``imu_rate_*`` and ``imu_accel_*`` noise and biases apply per axis; the orientation
+    is exact (the ``imu_pitch_*`` ones are the planar model's)."""
+
+    def __init__(self, gravity_m_s2: float, rate_noise_rad_s: float = 0.0, accel_noise_m_s2: float = 0.0,
+                 rate_bias_rad_s: float = 0.0, accel_bias_m_s2: float = 0.0, seed: int = NOISE_SEED) -> None:
+        self.g = gravity_m_s2
+        self.noise = (rate_noise_rad_s, accel_noise_m_s2)
+        self.bias = (rate_bias_rad_s, accel_bias_m_s2)
+        self.rng = np.random.default_rng(seed)
+        self._last: tuple[float, np.ndarray] | None = None
+
+    @classmethod
+    def from_parameters(cls, gravity_m_s2: float, cfg: dict[str, Any]) -> SpatialImu:
+        return cls(gravity_m_s2, cfg["imu_rate_noise_rad_s"], cfg["imu_accel_noise_m_s2"], cfg["imu_rate_bias_rad_s"],
+                   cfg["imu_accel_bias_m_s2"])
+
+    def read(self, t_s: float, o: Any) -> tuple[tuple[float, float, float, float], tuple[float, float, float],
+                                                 tuple[float, float, float]]:
+        """(quaternion x, y, z, w; angular velocity; linear acceleration) of an :class:`~.outputs.Odometry3D`."""
+        x, y, z, w = o.quaternion_xyzw
+        R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        v_world = R @ np.asarray(o.velocity_m_s, dtype=float)
+        a = np.zeros(3)
+        if self._last is not None and t_s > self._last[0]:
+            a = (v_world - self._last[1]) / (t_s - self._last[0])
+        self._last = (t_s, v_world)
+        a[2] += self.g
+        f = R.T @ a
+        n_r, n_a = self.noise
+        b_r, b_a = self.bias
+        draw = self.rng.standard_normal(6) if any(self.noise) else np.zeros(6)
+        rates = tuple(float(v) + b_r + n_r * float(draw[k]) for k, v in enumerate(o.angular_velocity_rad_s))
+        accel = tuple(float(v) + b_a + n_a * float(draw[3 + k]) for k, v in enumerate(f))
+        return (x, y, z, w), rates, accel  # type: ignore[return-value]

@@ -151,7 +151,7 @@ class OdriveBackend(CanBackend):
         except SendFailed as exc:  # activation did not reach the controllers
             raise CommunicationError(f"odrive activate: {exc}") from None
 
-    def _command_frames(self, volts: tuple[float, float, float]) -> list[can.Message]:
+    def _command_frames(self, volts: tuple[float, ...]) -> list[can.Message]:
         out = []
         m = self.params.motor
         for k, v in enumerate(volts):

@@ -31,8 +31,11 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from ..physics.motor import wheel_torque_nm
 from ..physics.plant import JOINTS, Snapshot
+from ..physics.spatial.simplant3d import JOINTS3D, WHEEL_NAMES3D, Snapshot3D
 from .base import WHEEL_ORDER, Feedback
 from .estimate import (
     WheelOdometry,
@@ -97,8 +100,20 @@ class Odometry:
 
 
 @dataclass(frozen=True)
+class Odometry3D:
+    """The spatial rover's pose (world frame, REP 103) and its twist in the body frame."""
+
+    position_m: tuple[float, float, float]
+    quaternion_xyzw: tuple[float, float, float, float]
+    velocity_m_s: tuple[float, float, float]  # in the body frame
+    angular_velocity_rad_s: tuple[float, float, float]  # in the body frame
+    pose_covariance: tuple[float, ...] = SIM_COVARIANCE
+    twist_covariance: tuple[float, ...] = SIM_COVARIANCE
+
+
+@dataclass(frozen=True)
 class Contacts:
-    """Per wheel in WHEEL_ORDER."""
+    """Per wheel in the order of PlantOutputs.wheels."""
 
     estimated: bool
     normal_n: list[float]
@@ -106,11 +121,13 @@ class Contacts:
     contact_angle_rad: list[float]
     slip_m_s: list[float]
     in_contact: list[bool]
+    lateral_n: list[float] | None = None  # spatial only: along n x t
+    contact_point_m: list[tuple[float, float, float]] | None = None  # spatial only: world frame
 
 
 @dataclass(frozen=True)
 class Motors:
-    """Per wheel in WHEEL_ORDER."""
+    """Per wheel in the order of PlantOutputs.wheels."""
 
     current_a: list[float]
     torque_nm: list[float]  # at the wheel
@@ -122,10 +139,12 @@ class PlantOutputs:
     """One tick's outputs; ``odometry`` and ``contacts`` may be None (hardware: not known yet)."""
 
     joints: Joints
-    odometry: Odometry | None
+    odometry: Odometry | Odometry3D | None
     contacts: Contacts | None
     motors: Motors
     problem: str | None = None  # why a part is missing (a warning for the log), else None
+    wheels: tuple[str, ...] = WHEEL_ORDER  # the wheel names of contacts and motors
+    steer_command_rad: tuple[float, ...] = ()  # spatial: the four steering commands (STEERED order)
 
 
 def from_snapshot(s: Snapshot) -> PlantOutputs:
@@ -137,6 +156,20 @@ def from_snapshot(s: Snapshot) -> PlantOutputs:
         contacts=Contacts(False, list(s.normal_force), list(s.tangential_force), list(s.contact_angle),
                           list(s.slip), [f > IN_CONTACT_N for f in s.normal_force]),
         motors=Motors(list(s.current), list(s.wheel_torque), list(s.voltage)))
+
+
+def from_snapshot3d(s: Snapshot3D) -> PlantOutputs:
+    """The outputs of the simulated spatial plant."""
+    R = s.rotation()
+    v_body = tuple(float(c) for c in R.T @ np.asarray(s.velocity_m_s))
+    normal = list(s.normal_force)
+    return PlantOutputs(
+        joints=Joints(list(JOINTS3D), list(s.joint_position), list(s.joint_velocity), list(s.joint_effort)),
+        odometry=Odometry3D(s.position_m, s.quaternion_xyzw, v_body, s.angular_velocity_rad_s),  # type: ignore[arg-type]
+        contacts=Contacts(False, normal, list(s.traction_force), [0.0] * len(normal), list(s.slip),
+                          [f > IN_CONTACT_N for f in normal], list(s.lateral_force), list(s.contact_point)),
+        motors=Motors(list(s.current), list(s.wheel_torque), list(s.voltage)),
+        wheels=WHEEL_NAMES3D, steer_command_rad=tuple(s.steer_command))
 
 
 def _finite_or_none(value: float | None) -> float | None:
@@ -152,6 +185,8 @@ class OutputBuilder:
         self.path_m = 0.0  # path length driven, forwards and back (m)
 
     def build(self, fb: Feedback) -> PlantOutputs:
+        if isinstance(fb.snapshot, Snapshot3D):
+            return from_snapshot3d(fb.snapshot)
         return from_snapshot(fb.snapshot) if fb.snapshot is not None else self.measured(fb)
 
     def measured(self, fb: Feedback) -> PlantOutputs:

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import RockerBogieError
 from .base import WHEEL_ORDER, Backend, Feedback, State
-from .checks import backend_options, command_volts, validate_command
+from .checks import backend_options, command_volts, validate_command, validate_steering
 from .errors import BackendFault, HalError
 from .outputs import OutputBuilder, PlantOutputs
 from .registry import backend_class
@@ -38,26 +38,31 @@ from .ticks import CATCH_UP_TICKS, PacedClock, TickStats
 
 if TYPE_CHECKING:
     from ..physics.params import RoverParams
+    from ..physics.spatial.params3d import Rover3DParams
 
 Log = Callable[[str, str], None]
-ZERO = [0.0, 0.0, 0.0]
 
 
 class PlantConfigError(RockerBogieError):
     """A parameter of the plant node is invalid."""
 
 
-def start_backend(params: RoverParams, cfg: Mapping[str, Any]) -> Backend:
-    """Build, configure and activate the backend the parameters choose (closed again if any of it fails)."""
+def start_backend(params: RoverParams, cfg: Mapping[str, Any], params3d: Rover3DParams | None = None) -> Backend:
+    """Build, configure and activate the backend the parameters choose (closed again if any of it fails).
+    ``model`` spatial takes the spatial sim backend, built from ``params3d``."""
     name = cfg["backend"]
-    try:
-        cls = backend_class(name)
-    except ImportError as exc:
-        raise PlantConfigError(f"parameter 'backend' = '{name}': the backend cannot be loaded ({exc})") from None
-    if not cls.simulated and cfg["real_time_factor"] != 1.0:
-        raise PlantConfigError(f"parameter 'real_time_factor' = {cfg['real_time_factor']:g}: backend "
-                               f"'{name}' runs in real time (1.0 only)")
-    backend = cls.from_options(params, backend_options(cfg, bool(cls.simulated)))
+    if cfg.get("model", "planar") == "spatial":
+        from .sim3d import SpatialSimBackend  # the spatial model's code only when it is used
+        backend: Backend = SpatialSimBackend.from_options(params3d, backend_options(cfg, True))
+    else:
+        try:
+            cls = backend_class(name)
+        except ImportError as exc:
+            raise PlantConfigError(f"parameter 'backend' = '{name}': the backend cannot be loaded ({exc})") from None
+        if not cls.simulated and cfg["real_time_factor"] != 1.0:
+            raise PlantConfigError(f"parameter 'real_time_factor' = {cfg['real_time_factor']:g}: backend "
+                                   f"'{name}' runs in real time (1.0 only)")
+        backend = cls.from_options(params, backend_options(cfg, bool(cls.simulated)))
     try:
         backend.configure()
         backend.activate()
@@ -74,7 +79,10 @@ class PlantCore:
         self.params, self.cfg, self.backend, self._log = params, cfg, backend, log
         self.simulated = bool(backend.simulated)
         self.accepted = self.rejected = self.backend_errors = 0
-        self.volts = list(ZERO)
+        self.wheels: tuple[str, ...] = tuple(backend.wheel_names)
+        self.steered: tuple[str, ...] = tuple(backend.steered)
+        self.steering_accepted = 0
+        self.volts = [0.0] * len(self.wheels)
         self.last_command_s = -math.inf
         self.watchdog_active = True
         self.feedback: Feedback | None = None
@@ -118,12 +126,12 @@ class PlantCore:
     # ----------------------------------------------------------------- inputs
     def command(self, names: list[str], volts: list[float], now_s: float) -> bool:
         """Take a wheel_voltages command (names, volts); False if it was rejected."""
-        problem = validate_command(names, volts)
+        problem = validate_command(names, volts, self.wheels)
         if problem is not None:
             self.rejected += 1
             self._say("warning", f"rejected wheel_voltages ({self.rejected} so far): {problem}", 2.0, "rejected")
             return False
-        self.volts = command_volts(names, volts, self.cfg["voltage_limit"])
+        self.volts = command_volts(names, volts, self.cfg["voltage_limit"], self.wheels)
         self.last_command_s = now_s
         self.accepted += 1
         if self.watchdog_active and self.accepted > 1:
@@ -132,7 +140,28 @@ class PlantCore:
         self._apply_now(now_s)
         return True
 
-    def _apply_now(self, now_s: float) -> None:
+    def steer(self, names: list[str], angles_rad: list[float], now_s: float) -> bool:
+        """Take a steering_angles command (names of steered wheels, angles in rad; the wheels not named
+        hold); False if it was rejected (counted with the rejected wheel_voltages). The angles reach the
+        physics at once (as a voltage command does); they are clamped to the servos' angle limit."""
+        problem = validate_steering(names, angles_rad, self.steered)
+        if problem is not None:
+            self.rejected += 1
+            self._say("warning", f"rejected steering_angles ({self.rejected} commands rejected so far): {problem}",
+                      2.0, "rejected_steering")
+            return False
+        current = dict(zip(self.steered, self.backend.steer_rad, strict=True))
+        current.update(zip(names, angles_rad, strict=True))
+        self._apply_now(now_s, write=False)
+        try:
+            self.backend.steer([current[n] for n in self.steered])
+        except HalError as exc:
+            self._backend_error("steer", exc)
+            return False
+        self.steering_accepted += 1
+        return True
+
+    def _apply_now(self, now_s: float, write: bool = True) -> None:
         """sim: advance the physics to the first step boundary at or after the command's arrival, apply it
         from there, and record the delay (before the first tick the clock is not running: the tick applies it)."""
         if not self.simulated or self._first_tick or self.backend.state is not State.ACTIVE:
@@ -143,7 +172,8 @@ class PlantCore:
         steps = max(0, math.ceil((arrival_s - t_s) / dt_s - 1e-9))
         if steps > 0:  # capped (a stall): the tick counts the overrun and resynchronises
             self._call("update", self.backend.update, t_s + steps * dt_s, self.clock.max_steps())
-        self._write(self.volts)
+        if write:
+            self._write(self.volts)
         self.stats.command_delay(abs(self.backend.time_s - arrival_s) * 1000.0)
 
     def reset(self, now_s: float) -> tuple[bool, str]:
@@ -187,7 +217,7 @@ class PlantCore:
         if not self.watchdog_active and now_s - self.last_command_s > timeout:
             self.watchdog_active = True
             self._say("warning", f"no wheel_voltages for {timeout:g} s: motors at 0 V")
-        self._write(list(ZERO) if self.watchdog_active else self.volts)
+        self._write([0.0] * len(self.wheels) if self.watchdog_active else self.volts)
         if self.simulated:
             capped = self._call("update", self.backend.update, self.clock.target(now_s), self.clock.max_steps())
         else:

@@ -90,7 +90,7 @@ class SimBackend(Backend):
     def _configure(self) -> None:
         self._plant = SimPlant(self.params, self.terrain, self.physics_rate_hz, self.x_rear_m)
 
-    def _write(self, volts: tuple[float, float, float]) -> None:
+    def _write(self, volts: tuple[float, ...]) -> None:
         self.plant.set_voltages(list(volts))
 
     def _zero_outputs(self) -> None:

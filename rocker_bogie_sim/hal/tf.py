@@ -18,14 +18,17 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..physics.kinematics import points, pose_from_body
 from ..physics.params import WHEEL_ORDER, WHEELS, RoverParams
+from ..physics.spatial.simplant3d import STEERED_NAMES as STEER_WHEELS
+from ..physics.spatial.simplant3d import WHEEL_NAMES3D
 from ..physics.terrain import Terrain
 from ..physics.urdf import WHEEL_Y_M, Robot, Transform, odom_to_base_link, robot, urdf_text
-from .outputs import Odometry, PlantOutputs
+from .outputs import Odometry, Odometry3D, PlantOutputs
 
 ODOM_FRAME = "odom"
 BASE_FRAME = "base_link"
@@ -58,13 +61,14 @@ class Scene:
         self.params = params
         self.robot: Robot = robot(params, model)
         self.urdf = urdf_text(params, model)
+        self.wheel_names = WHEEL_ORDER
 
     def static_transforms(self) -> list[Transform]:
         return self.robot.fixed_transforms()
 
     def transforms(self, out: PlantOutputs, links: bool) -> list[Transform]:
         """``odom`` -> ``base_link`` (when the odometry is known) and, if ``links``, the movable joints."""
-        tfs = [base_transform(out.odometry)] if out.odometry is not None else []
+        tfs = [base_transform(out.odometry)] if isinstance(out.odometry, Odometry) else []
         if links:
             known = {n: q for n, q in zip(out.joints.names, out.joints.position, strict=True) if math.isfinite(q)}
             tfs += self.robot.joint_transforms(known)
@@ -72,7 +76,7 @@ class Scene:
 
     def wheel_centres(self, out: PlantOutputs) -> dict[str, np.ndarray] | None:
         """Planar (X, Y) of each wheel centre, keyed by WHEEL_ORDER name; None without odometry or angles."""
-        if out.odometry is None:
+        if not isinstance(out.odometry, Odometry):
             return None
         q = dict(zip(out.joints.names, out.joints.position, strict=True))
         rho, beta = q.get("rocker", math.nan), q.get("bogie", math.nan)
@@ -125,4 +129,86 @@ def terrain_triangles(profile: list[tuple[float, float]]) -> list[tuple[float, f
     for (x0, z0), (x1, z1) in itertools.pairwise(profile):
         a, b, c, d = (x0, -w, z0), (x1, -w, z1), (x1, w, z1), (x0, w, z0)
         tri += [a, b, c, a, c, d]
+    return tri
+
+
+TERRAIN3D_STEP_M = 0.1
+"""Grid spacing of the spatial terrain surface in terrain_markers (m)."""
+TERRAIN3D_AHEAD_M = 8.0
+TERRAIN3D_HALF_WIDTH_M = 3.0
+
+
+class Scene3D:
+    """The spatial rover's frames and drawings: ``odom`` -> ``base_link`` from the 3D odometry; with a
+    spatial URDF (``physics/urdf.py``) its joints from joint_states; the contact arrows at each wheel's
+    contact point (normal along the terrain's normal there, traction along the tangent-plane force)."""
+
+    def __init__(self, params3d: Any, terrain: Any) -> None:
+        from ..physics.urdf import spatial_robot, urdf_text3d
+        self.params3d = params3d
+        self.params = params3d.planar
+        self.terrain = terrain
+        self.robot: Robot = spatial_robot(params3d)
+        self.urdf = urdf_text3d(params3d)
+        self.wheel_names = WHEEL_NAMES3D
+
+    def static_transforms(self) -> list[Transform]:
+        return self.robot.fixed_transforms()
+
+    def transforms(self, out: PlantOutputs, links: bool) -> list[Transform]:
+        o = out.odometry
+        tfs = []
+        if isinstance(o, Odometry3D):
+            tfs.append(Transform(ODOM_FRAME, BASE_FRAME, o.position_m, o.quaternion_xyzw))
+        if links:
+            known = {n: q for n, q in zip(out.joints.names, out.joints.position, strict=True) if math.isfinite(q)}
+            tfs += self.robot.joint_transforms(known)
+        return tfs
+
+    def contact_arrows(self, out: PlantOutputs) -> list[Arrow]:
+        c = out.contacts
+        if c is None or c.contact_point_m is None or c.lateral_n is None:
+            return []
+        arrows = []
+        for k, name in enumerate(self.wheel_names):
+            p = np.asarray(c.contact_point_m[k], dtype=float)
+            if not (c.in_contact[k] and np.all(np.isfinite(p))):
+                continue
+            _, hx, hy = self.terrain.evaluate(np.array([p[0]]), np.array([p[1]]))
+            n = np.array([-float(hx[0]), -float(hy[0]), 1.0])
+            n /= np.linalg.norm(n)
+            # The tangent-plane force: along the wheel's rolling direction l and n x l; l is not in the outputs,
+            # so the arrow uses the heading of the body projected on the tangent plane (steering shown by its size).
+            x, y, z, w = out.odometry.quaternion_xyzw if isinstance(out.odometry, Odometry3D) else (0.0, 0.0, 0.0, 1.0)
+            head = np.array([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)])
+            steer = dict(zip(STEER_WHEELS, out.steer_command_rad, strict=False)).get(name, 0.0)
+            cs, sn = math.cos(steer), math.sin(steer)
+            side = np.cross(np.array([0.0, 0.0, 1.0]), head)
+            head = cs * head + sn * side
+            l_dir = head - float(head @ n) * n
+            l_dir /= np.linalg.norm(l_dir)
+            t_dir = np.cross(n, l_dir)
+            force = c.tangential_n[k] * l_dir + c.lateral_n[k] * t_dir
+            for kind, vec in (("normal", c.normal_n[k] * n), ("traction", force)):
+                e = p + FORCE_SCALE_M_PER_N * vec
+                arrows.append(Arrow(name, kind, (float(p[0]), float(p[1]), float(p[2])),
+                                    (float(e[0]), float(e[1]), float(e[2]))))
+        return arrows
+
+
+def terrain_grid(terrain: Any, x_start_m: float) -> list[tuple[float, float, float]]:
+    """The 2.5D terrain around the start as triangles (corners in odom), :data:`TERRAIN3D_STEP_M` apart."""
+    xs = np.arange(x_start_m - 1.0, x_start_m + TERRAIN3D_AHEAD_M + 1e-9, TERRAIN3D_STEP_M)
+    ys = np.arange(-TERRAIN3D_HALF_WIDTH_M, TERRAIN3D_HALF_WIDTH_M + 1e-9, TERRAIN3D_STEP_M)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    H, _, _ = terrain.evaluate(X.ravel(), Y.ravel())
+    Z = np.asarray(H, dtype=float).reshape(X.shape)
+    tri: list[tuple[float, float, float]] = []
+    for i in range(len(xs) - 1):
+        for j in range(len(ys) - 1):
+            a = (float(X[i, j]), float(Y[i, j]), float(Z[i, j]))
+            b = (float(X[i + 1, j]), float(Y[i + 1, j]), float(Z[i + 1, j]))
+            c = (float(X[i + 1, j + 1]), float(Y[i + 1, j + 1]), float(Z[i + 1, j + 1]))
+            d = (float(X[i, j + 1]), float(Y[i, j + 1]), float(Z[i, j + 1]))
+            tri += [a, b, c, a, c, d]
     return tri

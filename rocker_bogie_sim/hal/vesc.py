@@ -74,7 +74,7 @@ class VescBackend(CanBackend):
         return can.Message(arbitration_id=fr.arbitration_id(self.options.ids[k], fr.SET_DUTY),
                            data=fr.encode_set_duty(duty), is_extended_id=True)
 
-    def _command_frames(self, volts: tuple[float, float, float]) -> list[can.Message]:
+    def _command_frames(self, volts: tuple[float, ...]) -> list[can.Message]:
         out = []
         for k, v in enumerate(volts):
             duty = duty_for(v, self.wheels[k].bus_voltage_v, self.params.can.max_duty)

@@ -42,13 +42,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 from .params import RoverParams
 
-MODELS = ("planar",)
+if TYPE_CHECKING:
+    from .spatial.params3d import Rover3DParams
+
+MODELS = ("planar", "spatial")
 """Robot models ``rocker-bogie urdf --model`` knows."""
 ROBOT_NAME = "rocker_bogie"
 ROCKER_Y_M = 0.22
@@ -310,8 +314,8 @@ def planar_robot(p: RoverParams) -> Robot:
 
 
 def robot(p: RoverParams, model: str = "planar") -> Robot:
-    if model not in MODELS:
-        raise ValueError(f"unknown model {model!r}; known: {', '.join(MODELS)}")
+    if model != "planar":
+        raise ValueError(f"model {model!r}: the planar rover's robot only (spatial: spatial_robot)")
     return planar_robot(p)
 
 
@@ -319,3 +323,72 @@ def urdf_text(p: RoverParams, model: str = "planar", source: str = "config/rover
     """The URDF of the rover ``p`` (``source`` names the config in the file's header comment)."""
     header = f"Made by 'rocker-bogie urdf' (model {model}) from {source}: do not edit."  # no '--' in a comment
     return robot(p, model).to_urdf(header)
+
+
+UPRIGHT_SIZE_M = (0.03, 0.03, 0.12)
+"""The drawn steering upright: a post above the steered wheel's centre (not in the config)."""
+
+
+def spatial_robot(p3: Rover3DParams) -> Robot:
+    """The spatial rover as a :class:`Robot`: both sides modelled, each in its plane y = +-track / 2
+    (``physics/spatial/kinematics3d.py``), joints named as the spatial plant's joint_states
+    (``physics/spatial/simplant3d.JOINTS3D``).
+
+    ``base_link`` at G with the body's orientation -> ``body`` (fixed: the body box, the rover's mass and
+    the body's three inertias) -> ``rocker_left`` / ``rocker_right`` at the pivots D (their angle relative
+    to the body, +delta and -delta: the differential) -> ``bogie_*`` at K (beta relative to the rocker)
+    -> the front and middle wheels; ``rocker_*`` -> the rear wheels. The front and rear wheels hang on a
+    steering upright: ``steer_*`` (about the link's z, counter-clockwise seen from above, limits the
+    servo's) -> ``upright_*`` -> ``wheel_*``. Planar angles turn about -y, the wheels about +y (rolling
+    forwards), as in the planar URDF."""
+    from .spatial.params3d import CORNERS, SIDE_SIGN, SIDES
+    from .spatial.steering import wheel_name
+
+    pl, g, m, st = p3.planar, p3.planar.geometry, p3.planar.motor, p3.steering
+    b = p3.body
+    stall_current_a = m.nominal_voltage_v / m.resistance_ohm
+    wheel_effort_nm = m.torque_constant_nm_per_a * stall_current_a * m.gear_ratio * m.gear_efficiency
+    wheel_velocity_rad_s = m.nominal_voltage_v / m.back_emf_v_s_per_rad / m.gear_ratio
+    rocker_lo, rocker_hi = pl.limits.rocker_rad
+    bogie_lo, bogie_hi = pl.limits.bogie_rad
+    zero = np.zeros(2)
+    words = {"L": "left", "R": "right"}
+    links = [Link("base_link"), Link("body", (Shape("box", BODY_SIZE_M),),
+                                     Inertial(b.mass_kg, b.roll_inertia_kg_m2, b.pitch_inertia_kg_m2,
+                                              b.yaw_inertia_kg_m2))]
+    joints = [Joint("base_to_body", "fixed", "base_link", "body", (0.0, 0.0, 0.0))]
+    for s in SIDES:
+        side = words[s]
+        d = g.vec("G", "D")
+        lo, hi = (rocker_lo, rocker_hi) if SIDE_SIGN[s] > 0 else (-rocker_hi, -rocker_lo)
+        links += [Link(f"rocker_{side}", (_bar(zero, g.vec("D", "C")), _bar(zero, g.vec("D", "K"))),
+                       Inertial(0.0, 0.0, p3.links.rocker_inertia_kg_m2, 0.0)),
+                  Link(f"bogie_{side}", (_bar(zero, g.vec("K", "A")), _bar(zero, g.vec("K", "B"))),
+                       Inertial(0.0, 0.0, pl.links.bogie_inertia_kg_m2, 0.0))]
+        joints += [Joint(f"rocker_{side}", "revolute", "body", f"rocker_{side}",
+                         (float(d[0]), SIDE_SIGN[s] * p3.half_track_m, float(d[1])), _CCW, lo, hi),
+                   Joint(f"bogie_{side}", "revolute", f"rocker_{side}", f"bogie_{side}", _xz(g.vec("D", "K")), _CCW,
+                         bogie_lo, bogie_hi)]
+        for w, link, frm in (("A", "bogie", "K"), ("B", "bogie", "K"), ("C", "rocker", "D")):
+            name = wheel_name(f"{w}{s}")
+            parent = f"{link}_{side}"
+            at = _xz(g.vec(frm, w))
+            if f"{w}{s}" in CORNERS:
+                links.append(Link(f"upright_{name}", (Shape("box", UPRIGHT_SIZE_M, (0.0, 0.0, UPRIGHT_SIZE_M[2] / 2),
+                                                            material="dark"),), Inertial(0.0, 0.0, 0.0,
+                                                                                         st.steer_inertia_kg_m2)))
+                joints.append(Joint(f"steer_{name}", "revolute", parent, f"upright_{name}", at, (0.0, 0.0, 1.0),
+                                    -st.angle_limit_rad, st.angle_limit_rad, st.torque_limit_nm, st.rate_limit_rad_s))
+                parent, at = f"upright_{name}", (0.0, 0.0, 0.0)
+            links.append(Link(f"wheel_{name}", _wheel(pl.wheel_radius_m), Inertial(0.0, 0.0, pl.wheel_inertia_kg_m2,
+                                                                                   0.0)))
+            joints.append(Joint(f"wheel_{name}", "continuous", parent, f"wheel_{name}", at, _CW,
+                                effort=wheel_effort_nm, velocity=wheel_velocity_rad_s))
+    reported = tuple(j.name for j in joints if j.kind != "fixed")
+    return Robot(ROBOT_NAME, tuple(links), tuple(joints), reported)
+
+
+def urdf_text3d(p3: Rover3DParams, source: str = "config/rover3d.yaml") -> str:
+    """The URDF of the spatial rover ``p3``."""
+    header = f"Made by 'rocker-bogie urdf' (model spatial) from {source}: do not edit."
+    return spatial_robot(p3).to_urdf(header)

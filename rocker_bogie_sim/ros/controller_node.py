@@ -9,6 +9,11 @@ what a rover measures: ``joint_states`` (wheel speeds relative to their links; r
 drives straight: a non-zero angular.z is rejected). After ``cmd_timeout_s`` without cmd_vel the
 target is 0.
 
+``model`` spatial drives the spatial plant (``control/spatial.py``): ``mode`` ``speed`` turns cmd_vel
+(linear.x, angular.z) through the corner-steering inverse kinematics into four steering angles
+(``steering_angles``) and six wheel speeds, each held by a PI loop; ``skid`` steers by the wheel
+speeds alone (steering angles 0). It uses only ``joint_states`` and ``cmd_vel``.
+
 Bad input never reaches the output (the rules are in ``control/node_logic.py``): a non-finite
 cmd_vel is rejected (the last valid one stays, and times out); a joint_states or imu reading with
 a non-finite value is rejected and every wheel is held at 0 V until a valid one arrives, as when
@@ -37,7 +42,7 @@ from rclpy.clock import Clock, ClockType  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rocker_bogie_msgs.msg import MotorStates, WheelVoltages  # noqa: E402
+from rocker_bogie_msgs.msg import MotorStates, SteeringAngles, WheelVoltages  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 
 from .. import params_schema as schema  # noqa: E402
@@ -69,12 +74,19 @@ def number_problem(name: str, value: Any) -> str | None:
 class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("controller")
+        self.spatial: Any = None  # the SpatialController of model spatial
+        self._reported_hold: str | None = None
         g = declare_all(self, PARAMETERS, schema.CONTROLLER)
         for name in ("rate_hz", *TUNABLE):
             problem = number_problem(name, g[name])
             if problem is not None:
                 raise RockerBogieError(problem)
             g[name] = float(g[name])
+        if g["model"] not in ("planar", "spatial"):
+            raise RockerBogieError(f"parameter 'model' = {g['model']!r} is unknown: use planar or spatial")
+        if g["model"] == "spatial":
+            self._init_spatial(g)
+            return
         if g["mode"] not in LAWS:
             raise RockerBogieError(f"parameter 'mode' = {g['mode']!r} is unknown: use one of {', '.join(LAWS)}")
         params = load_params(g["rover_config"] or None)
@@ -85,7 +97,7 @@ class ControllerNode(Node):
         self.ctl = LawController(law, 1.0 / g["rate_hz"], g["cmd_timeout_s"], g["joint_states_timeout_s"],
                                  g["imu_timeout_s"])
         self.cfg = g
-        self._reported_hold: str | None = None
+        self._reported_hold = None
         self._reported_counts = (0, 0, 0, 0)
         msg_type: Any = TwistStamped if g["stamped"] else Twist
         # Best effort: matches best-effort and reliable publishers alike; only the latest command is used.
@@ -105,6 +117,83 @@ class ControllerNode(Node):
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.get_logger().info(f"mode '{g['mode']}', {g['rate_hz']:g} Hz, voltage limit {g['voltage_limit']:g} V")
 
+    def _init_spatial(self, g: dict[str, Any]) -> None:
+        """The spatial rover: corner steering (mode speed) or skid steering, from joint_states and cmd_vel."""
+        from ..control.spatial import SPATIAL_MODES, STEERED_NAMES, WHEEL_NAMES3D, SpatialController
+        from ..physics.spatial.params3d import load_params3d
+        if g["mode"] not in SPATIAL_MODES:
+            raise RockerBogieError(f"parameter 'mode' = {g['mode']!r} is not a mode of model spatial: use one of "
+                                   f"{', '.join(SPATIAL_MODES)}")
+        self.cfg = g
+        self.spatial = SpatialController(load_params3d(g["rover_config"] or None), g["mode"], 1.0 / g["rate_hz"],
+                                         g["cmd_timeout_s"], g["joint_states_timeout_s"], g["kp"], g["ki"],
+                                         g["voltage_limit"])
+        self._names3d, self._steered = list(WHEEL_NAMES3D), list(STEERED_NAMES)
+        msg_type: Any = TwistStamped if g["stamped"] else Twist
+        self.create_subscription(msg_type, "cmd_vel", self._on_cmd3d,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.create_subscription(JointState, "joint_states", self._on_joints3d, 10)
+        reliable = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub = self.create_publisher(WheelVoltages, "wheel_voltages", reliable)
+        self.pub_steer = self.create_publisher(SteeringAngles, "steering_angles", reliable)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics",
+                                              QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0 / g["rate_hz"], self._tick3d, clock=steady)
+        self.create_timer(1.0, self._publish_diagnostics3d, clock=steady)
+        self.get_logger().info(f"model spatial, mode '{g['mode']}', {g['rate_hz']:g} Hz, voltage limit "
+                               f"{g['voltage_limit']:g} V")
+
+    def _on_cmd3d(self, msg: Any) -> None:
+        assert self.spatial is not None
+        t = msg.twist if self.cfg["stamped"] else msg
+        problem = self.spatial.command((float(t.linear.x), float(t.linear.y), float(t.linear.z)),
+                                       (float(t.angular.x), float(t.angular.y), float(t.angular.z)), time.monotonic())
+        if problem is not None:
+            self._warn("cmd_vel", self.spatial.cmd_rejected, problem)
+
+    def _on_joints3d(self, msg: JointState) -> None:
+        assert self.spatial is not None
+        problem = self.spatial.joints(list(msg.name), list(msg.velocity), time.monotonic())
+        if problem is not None:
+            self._warn("joint_states", self.spatial.joints_rejected, problem + "; wheels at 0 V until a valid one")
+
+    def _tick3d(self) -> None:
+        assert self.spatial is not None
+        out = self.spatial.tick(time.monotonic())
+        if out is None:
+            return
+        hold = self.spatial.holding()
+        if hold != self._reported_hold:
+            self._reported_hold = hold
+            if hold is not None and "rejected" not in hold:
+                self.get_logger().warning(f"{hold}: wheels at 0 V")
+        volts, steer = out
+        self.pub_steer.publish(SteeringAngles(names=self._steered, angles=steer))
+        self.pub.publish(WheelVoltages(names=self._names3d, volts=volts))
+
+    def _publish_diagnostics3d(self) -> None:
+        assert self.spatial is not None
+        s = self.spatial
+        hold = s.holding()
+        if hold is not None:
+            level, message = DiagnosticStatus.WARN, f"wheels at 0 V: {hold}"
+        elif s.wheels is None:
+            level, message = DiagnosticStatus.WARN, "waiting for joint_states"
+        else:
+            level, message = DiagnosticStatus.OK, "running"
+        values = {"model": "spatial", "mode": self.cfg["mode"], "target_m_s": f"{s.target[0]:.4f}",
+                  "target_yaw_rate_rad_s": f"{s.target[1]:.4f}", "cmd_vel_rejected": str(s.cmd_rejected),
+                  "joint_states_rejected": str(s.joints_rejected), "held_ticks": str(s.held_ticks),
+                  "steering_rad": ",".join(f"{a:.4f}" for a in s.steer_rad)}
+        diag = DiagnosticArray()
+        diag.header.stamp = self.get_clock().now().to_msg()
+        diag.status.append(DiagnosticStatus(level=level, name="controller", hardware_id="controller", message=message,
+                                            values=[KeyValue(key=k, value=v) for k, v in values.items()]))
+        self.pub_diag.publish(diag)
+
     # ----------------------------------------------------------------- parameters
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         """Check only: a refused change leaves every value as it was."""
@@ -119,7 +208,13 @@ class ControllerNode(Node):
         for p in changes:
             if p.name in TUNABLE:
                 self.cfg[p.name] = float(p.value)
-        c, ctl = self.cfg, self.ctl
+        c = self.cfg
+        if self.spatial is not None:
+            self.spatial.set_gains(c["kp"], c["ki"], c["voltage_limit"])
+            self.spatial.cmd_timeout_s = c["cmd_timeout_s"]
+            self.spatial.joint_states_timeout_s = c["joint_states_timeout_s"]
+            return
+        ctl = self.ctl
         if isinstance(ctl.law, SpeedLaw):
             ctl.law.set_gains(c["kp"], c["ki"], c["voltage_limit"])
         ctl.law.voltage_limit_v = c["voltage_limit"]
@@ -206,7 +301,8 @@ class ControllerNode(Node):
         self.pub_diag.publish(diag)
 
     def stop(self) -> None:
-        self.pub.publish(WheelVoltages(names=list(WHEEL_ORDER), volts=[0.0] * len(WHEEL_ORDER)))
+        names = self._names3d if self.spatial is not None else list(WHEEL_ORDER)
+        self.pub.publish(WheelVoltages(names=names, volts=[0.0] * len(names)))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -9,6 +9,17 @@ Here are the timer, the publishers, the services and the parameter callbacks; wh
 (tick, watchdog, faults, checks, outputs) is in ``hal/plant_core.py`` and its neighbours, without
 ROS; the parameters are ``params_schema.PLANT``.
 
+``model`` spatial runs the spatial rover (six wheels, four corner-steering servos; sim backend only):
+``terrain`` takes the 2.5D specs, the wheels are named front_left ... rear_right, odometry and imu
+are 3D, and ``steering_angles`` (rocker_bogie_msgs/SteeringAngles, rad) commands the servos; a
+malformed steering command is rejected and counted as a malformed voltage command is.
+
+The loop (physics, then publishing) runs in a thread of its own at ``publish_rate_hz``, not on an
+executor timer: the executor wakes only for commands, services and parameters (each of its
+wake-ups rebuilds the wait set of every subscription, service and timer of the node). Inputs and
+the loop share the core under one lock, held for the physics only, not while publishing. The
+messages of each topic are reused from tick to tick.
+
 Stamps: with the sim backend and ``real_time_factor`` 1 they are the wall-clock start time plus
 the simulated time; otherwise the simulated time itself, and /clock is published for
 ``use_sim_time`` users. With a hardware backend they are the wall-clock time of the tick.
@@ -18,8 +29,10 @@ start (changing it would move the stamps off the clock they were started on).
 
 from __future__ import annotations
 
+import array
 import math
 import sys
+import threading
 import time
 from typing import Any
 
@@ -28,14 +41,20 @@ from . import ensure_ament_environment
 ensure_ament_environment()
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
-from geometry_msgs.msg import Quaternion  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.msg import SetParametersResult  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.time import Time  # noqa: E402
-from rocker_bogie_msgs.msg import ContactForces, MotorStates, PlantStatus, WheelContact, WheelVoltages  # noqa: E402
+from rocker_bogie_msgs.msg import (  # noqa: E402
+    ContactForces,
+    MotorStates,
+    PlantStatus,
+    SteeringAngles,
+    WheelContact,
+    WheelVoltages,
+)
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
@@ -47,11 +66,10 @@ from ..hal import (  # noqa: E402
     outputs,
 )
 from ..hal.checks import SIM_TIME_REFUSED, change_problem, startup_problem  # noqa: E402
-from ..hal.imu import ImuModel, ros_imu_fields  # noqa: E402
+from ..hal.imu import ImuModel, SpatialImu, ros_imu_fields  # noqa: E402
 from ..hal.plant_core import PlantConfigError, PlantCore, start_backend  # noqa: E402
 from ..hal.tf import Scene  # noqa: E402
 from ..physics.params import (  # noqa: E402
-    WHEEL_ORDER,
     RoverParams,
     load_params,
 )
@@ -75,8 +93,19 @@ class PlantNode(Node):
         problem = startup_problem(self._cfg, available())
         if problem is not None:
             raise PlantConfigError(problem)
-        self.params: RoverParams = load_params(self._cfg["rover_config"] or None)
-        self.backend: Backend = start_backend(self.params, self._cfg)
+        self.spatial = self._cfg["model"] == "spatial"
+        params3d = None
+        if self.spatial:
+            from ..physics.spatial.params3d import load_params3d
+            params3d = load_params3d(self._cfg["rover_config"] or None)
+            self.params: RoverParams = params3d.planar
+        else:
+            self.params = load_params(self._cfg["rover_config"] or None)
+        self.params3d = params3d
+        self._lock = threading.Lock()  # the core, between the loop thread and the executor's callbacks
+        self._halt = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.backend: Backend = start_backend(self.params, self._cfg, params3d)
         try:
             self._setup()
         except BaseException:
@@ -99,6 +128,7 @@ class PlantNode(Node):
             if self.simulated and c["real_time_factor"] != 1.0 else None
         # The simulated IMU (sim backend only: a rover's own IMU driver publishes it otherwise).
         self.imu = ImuModel.from_parameters(self.params.gravity_m_s2, c) if self.simulated else None
+        self.imu3d = SpatialImu.from_parameters(self.params.gravity_m_s2, c) if self.spatial else None
         self.pub_imu = self.create_publisher(Imu, "imu", qos) if self.simulated else None
         # Best effort: it matches best-effort and reliable publishers alike (a reliable one would not match
         # the former); the last command_queue_depth commands are kept.
@@ -106,12 +136,24 @@ class PlantNode(Node):
                                  QoSProfile(depth=c["command_queue_depth"], reliability=ReliabilityPolicy.BEST_EFFORT))
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
+        if self.spatial:
+            self.create_subscription(SteeringAngles, "steering_angles", self._on_steering,
+                                     QoSProfile(depth=c["command_queue_depth"],
+                                                reliability=ReliabilityPolicy.BEST_EFFORT))
         self._stamp0 = self.get_clock().now().nanoseconds * 1e-9
         terrain = getattr(self.backend, "terrain", None)
-        self.scene = ScenePublisher(self, Scene(self.params), qos, bool(c["publish_link_tf"]),
+        if self.spatial:
+            from ..hal.tf import Scene3D
+            scene: Any = Scene3D(self.params3d, terrain)
+        else:
+            scene = Scene(self.params)
+        self.scene = ScenePublisher(self, scene, qos, bool(c["publish_link_tf"]),
                                     terrain if isinstance(terrain, Terrain) else None, c["x_rear_m"], self._stamp())
-        self._timer = self.create_timer(1.0 / c["publish_rate_hz"], self._tick)
+        self._msgs = Messages(self.core.wheels)
+        self._period_s = 1.0 / c["publish_rate_hz"]
         log.info(self.core.startup_line())
+        self._thread = threading.Thread(target=self._loop, name="plant_loop", daemon=True)
+        self._thread.start()
 
     def _log(self, level: str, text: str) -> None:  # one call per severity: rclpy keys a logging call by its line
         if level == "error":
@@ -131,109 +173,213 @@ class PlantNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_command(self, msg: WheelVoltages) -> None:
-        self.core.command(list(msg.names), [float(v) for v in msg.volts], time.monotonic())
+        now = time.monotonic()
+        names, volts = list(msg.names), [float(v) for v in msg.volts]
+        with self._lock:
+            self.core.command(names, volts, now)
+
+    def _on_steering(self, msg: SteeringAngles) -> None:
+        now = time.monotonic()
+        names, angles = list(msg.names), [float(v) for v in msg.angles]
+        with self._lock:
+            self.core.steer(names, angles, now)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        response.success, response.message = self.core.reset(time.monotonic())
+        with self._lock:
+            response.success, response.message = self.core.reset(time.monotonic())
         return response
 
     def _on_reset_fault(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        response.success, response.message = self.core.reset_fault()
+        with self._lock:
+            response.success, response.message = self.core.reset_fault()
         return response
 
     # ----------------------------------------------------------------- loop
+    def _loop(self) -> None:
+        """The tick at every period on the monotonic clock, until stop(); a late tick is not repeated."""
+        next_s = time.monotonic() + self._period_s
+        while not self._halt.is_set():
+            wait_s = next_s - time.monotonic()
+            if wait_s > 0.0 and self._halt.wait(wait_s):
+                break
+            try:
+                self._tick()
+            except Exception:
+                if not self.context.ok() or self._halt.is_set():
+                    break  # shutting down: a publish into a closed context
+                raise
+            next_s += self._period_s
+            now = time.monotonic()
+            if next_s <= now:  # fell behind by a whole period: resynchronise
+                next_s = now + self._period_s
+
     def _tick(self) -> None:
         now = time.monotonic()
-        out, new_fault = self.core.tick(now)
-        if new_fault:
-            self._publish_diagnostics(self.get_clock().now().to_msg(),
-                                      self.core.stats.real_time_factor(time.monotonic(), self.core.backend_time()))
+        with self._lock:
+            out, new_fault = self.core.tick(now)
+            status = self.core.status(now) if out is not None and self.core.stats.status_due(now) else None
+            rtf_fault = self.core.stats.real_time_factor(time.monotonic(), self.core.backend_time()) \
+                if new_fault else 0.0
+            stamp_t = self._stamp_time()
+            imu = self._imu_reading(out)
+            diag = self.core.diagnostics(status[0] if status is not None else rtf_fault) \
+                if new_fault or status is not None else None
+        if new_fault and diag is not None:
+            self._publish_diagnostics(self.get_clock().now().to_msg(), diag)
         if out is not None:
-            self._publish(now, out)
+            self._publish(now, out, stamp_t, imu, status, diag)
 
-    def _stamp(self) -> Any:
+    def _stamp_time(self) -> float | None:
+        """The stamp's seconds (sim backend), None for the wall clock (hardware)."""
         if not self.simulated:
+            return None
+        return self.core.stamp_time() if self.pub_clock is not None else self._stamp0 + self.core.stamp_time()
+
+    def _stamp(self, t: float | None = None) -> Any:
+        if t is None:
+            t = self._stamp_time()
+        if t is None:
             return self.get_clock().now().to_msg()
-        t = self.core.stamp_time() if self.pub_clock is not None else self._stamp0 + self.core.stamp_time()
         return Time(seconds=t).to_msg()
 
-    def _publish(self, now: float, out: outputs.PlantOutputs) -> None:
-        stamp = self._stamp()
+    def _imu_reading(self, out: outputs.PlantOutputs | None) -> Any:
+        if self.imu is None or out is None or out.odometry is None:
+            return None
+        o = out.odometry
+        if isinstance(o, outputs.Odometry3D):
+            assert self.imu3d is not None
+            return self.imu3d.read(self.core.stamp_time(), o)
+        c, sn = math.cos(o.pitch_rad), math.sin(o.pitch_rad)
+        v_world = (c * o.v_forward_m_s - sn * o.v_up_m_s, sn * o.v_forward_m_s + c * o.v_up_m_s)
+        return self.imu.read(self.core.stamp_time(), o.pitch_rad, o.pitch_rate_rad_s, v_world)
+
+    def _publish(self, now: float, out: outputs.PlantOutputs, stamp_t: float | None, imu: Any,
+                 status: tuple[float, dict[str, Any]] | None, diag: Any) -> None:
+        stamp = self._stamp(stamp_t)
+        m = self._msgs
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=stamp))
         j = out.joints
-        js = JointState(name=j.names, position=j.position, velocity=j.velocity, effort=j.effort)
+        js = m.joints
         js.header.stamp = stamp
+        if js.name != j.names:
+            js.name = j.names
+        js.position, js.velocity, js.effort = _d(j.position), _d(j.velocity), _d(j.effort)
         self.pub_joints.publish(js)
         if out.odometry is not None:
             self._publish_odometry(stamp, out.odometry)
-            if self.imu is not None:
-                self._publish_imu(stamp, out.odometry)
+            if imu is not None:
+                self._publish_imu(stamp, imu)
         self.scene.publish(stamp, out, now)
         if (c := out.contacts) is not None:
-            cf = ContactForces(estimated=c.estimated)
-            cf.header.stamp, cf.header.frame_id = stamp, "odom"
-            cf.wheels = [WheelContact(wheel=name, normal_force=c.normal_n[k], tangential_force=c.tangential_n[k],
-                                      contact_angle=c.contact_angle_rad[k], slip=c.slip_m_s[k],
-                                      in_contact=c.in_contact[k]) for k, name in enumerate(WHEEL_ORDER)]
-            self.pub_contacts.publish(cf)
-        m = out.motors
-        ms = MotorStates(names=list(WHEEL_ORDER), current=m.current_a, torque=m.torque_nm, voltage=m.voltage_v)
+            self._publish_contacts(stamp, out.wheels, c)
+        mo = out.motors
+        ms = m.motors
         ms.header.stamp = stamp
+        ms.current, ms.torque, ms.voltage = _d(mo.current_a), _d(mo.torque_nm), _d(mo.voltage_v)
         self.pub_motors.publish(ms)
-        if self.core.stats.status_due(now):
-            rtf, fields = self.core.status(now)
-            st = PlantStatus(**fields)
+        if status is not None:
+            st = PlantStatus(**status[1])
             st.header.stamp = stamp
             self.pub_status.publish(st)
-            self._publish_diagnostics(stamp, rtf)
+            self._publish_diagnostics(stamp, diag)
 
-    def _publish_odometry(self, stamp: Any, o: outputs.Odometry) -> None:
-        od = Odometry()
-        od.header.stamp, od.header.frame_id, od.child_frame_id = stamp, "odom", "base_link"
-        # REP-103: planar X -> x, planar Y -> z; a nose-up pitch is a negative rotation about y.
-        od.pose.pose.position.x, od.pose.pose.position.z = o.x_m, o.z_m
-        od.pose.pose.orientation = Quaternion(x=0.0, y=math.sin(-o.pitch_rad / 2), z=0.0, w=math.cos(-o.pitch_rad / 2))
-        od.twist.twist.linear.x, od.twist.twist.linear.z = o.v_forward_m_s, o.v_up_m_s  # in base_link
-        od.twist.twist.angular.y = -o.pitch_rate_rad_s
-        od.pose.covariance, od.twist.covariance = list(o.pose_covariance), list(o.twist_covariance)
+    def _publish_contacts(self, stamp: Any, wheels: tuple[str, ...], c: outputs.Contacts) -> None:
+        cf = self._msgs.contacts
+        cf.header.stamp, cf.estimated = stamp, c.estimated
+        for k, w in enumerate(cf.wheels):
+            w.normal_force, w.tangential_force = c.normal_n[k], c.tangential_n[k]
+            w.contact_angle, w.slip, w.in_contact = c.contact_angle_rad[k], c.slip_m_s[k], c.in_contact[k]
+            if c.lateral_n is not None:
+                w.lateral_force = c.lateral_n[k]
+            if c.contact_point_m is not None:
+                w.contact_point[:] = c.contact_point_m[k]
+        self.pub_contacts.publish(cf)
+
+    def _publish_odometry(self, stamp: Any, o: outputs.Odometry | outputs.Odometry3D) -> None:
+        od = self._msgs.odom
+        od.header.stamp = stamp
+        pose, twist = od.pose.pose, od.twist.twist
+        if isinstance(o, outputs.Odometry3D):
+            pose.position.x, pose.position.y, pose.position.z = o.position_m
+            q = pose.orientation
+            q.x, q.y, q.z, q.w = o.quaternion_xyzw
+            twist.linear.x, twist.linear.y, twist.linear.z = o.velocity_m_s  # in base_link
+            twist.angular.x, twist.angular.y, twist.angular.z = o.angular_velocity_rad_s
+        else:
+            # REP-103: planar X -> x, planar Y -> z; a nose-up pitch is a negative rotation about y.
+            pose.position.x, pose.position.z = o.x_m, o.z_m
+            pose.orientation.y, pose.orientation.w = math.sin(-o.pitch_rad / 2), math.cos(-o.pitch_rad / 2)
+            twist.linear.x, twist.linear.z = o.v_forward_m_s, o.v_up_m_s  # in base_link
+            twist.angular.y = -o.pitch_rate_rad_s
+        if self._msgs.covariances != (o.pose_covariance, o.twist_covariance):  # constant in simulation
+            self._msgs.covariances = (o.pose_covariance, o.twist_covariance)
+            od.pose.covariance, od.twist.covariance = list(o.pose_covariance), list(o.twist_covariance)
         self.pub_odom.publish(od)
 
-    def _publish_imu(self, stamp: Any, o: outputs.Odometry) -> None:
-        assert self.imu is not None and self.pub_imu is not None
-        c, sn = math.cos(o.pitch_rad), math.sin(o.pitch_rad)
-        v_world = (c * o.v_forward_m_s - sn * o.v_up_m_s, sn * o.v_forward_m_s + c * o.v_up_m_s)
-        q, rate_y, accel = ros_imu_fields(self.imu.read(self.core.stamp_time(), o.pitch_rad, o.pitch_rate_rad_s,
-                                                        v_world))
-        msg = Imu()
-        msg.header.stamp, msg.header.frame_id = stamp, "base_link"
-        msg.orientation = Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
-        msg.angular_velocity.y = rate_y
+    def _publish_imu(self, stamp: Any, reading: Any) -> None:
+        assert self.pub_imu is not None
+        msg = self._msgs.imu
+        msg.header.stamp = stamp
+        if self.spatial:
+            q, rate, accel = reading
+            msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = rate
+        else:
+            q, rate_y, accel = ros_imu_fields(reading)
+            msg.angular_velocity.y = rate_y
+        o = msg.orientation
+        o.x, o.y, o.z, o.w = q
         msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = accel
         self.pub_imu.publish(msg)
 
-    def _publish_diagnostics(self, stamp: Any, rtf: float) -> None:
-        level, message, values = self.core.diagnostics(rtf)
-        diag = DiagnosticArray()
-        diag.header.stamp = stamp
-        diag.status.append(DiagnosticStatus(level=LEVELS[level], name="plant", hardware_id=self._cfg["backend"],
-                                            message=message,
-                                            values=[KeyValue(key=k, value=v) for k, v in values.items()]))
-        self.pub_diag.publish(diag)
+    def _publish_diagnostics(self, stamp: Any, diag: tuple[str, str, dict[str, str]]) -> None:
+        level, message, values = diag
+        msg = DiagnosticArray()
+        msg.header.stamp = stamp
+        msg.status.append(DiagnosticStatus(level=LEVELS[level], name="plant", hardware_id=self._cfg["backend"],
+                                           message=message,
+                                           values=[KeyValue(key=k, value=v) for k, v in values.items()]))
+        self.pub_diag.publish(msg)
 
     def stop(self) -> None:
         """Zero every motor, then release the backend (shutdown). Idempotent."""
         if self._stopped:
             return
         self._stopped = True
+        if getattr(self, "_halt", None) is not None:
+            self._halt.set()
+        thread = getattr(self, "_thread", None)
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout=5.0)
         if getattr(self, "core", None) is not None:
-            self.core.volts = [0.0, 0.0, 0.0]
+            self.core.volts = [0.0] * len(self.core.wheels)
         backend = getattr(self, "backend", None)
         if backend is not None:
             try:
                 backend.deactivate()  # zero commands while the bus is still up
             finally:
                 backend.close()
+
+
+def _d(values: Any) -> array.array:
+    """float64[] field values: an array('d') is taken as it is (a list is checked element by element)."""
+    return array.array("d", values)
+
+
+class Messages:
+    """The messages of the 100 Hz topics, built once and refilled on every tick (publish serialises at once)."""
+
+    def __init__(self, wheels: tuple[str, ...]) -> None:
+        self.joints = JointState()
+        self.odom = Odometry()
+        self.odom.header.frame_id, self.odom.child_frame_id = "odom", "base_link"
+        self.covariances: tuple[Any, Any] | None = None
+        self.imu = Imu()
+        self.imu.header.frame_id = "base_link"
+        self.motors = MotorStates(names=list(wheels))
+        self.contacts = ContactForces()
+        self.contacts.header.frame_id = "odom"
+        self.contacts.wheels = [WheelContact(wheel=name) for name in wheels]
 
 
 def main(args: list[str] | None = None) -> int:

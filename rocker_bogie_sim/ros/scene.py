@@ -18,8 +18,15 @@ from std_msgs.msg import ColorRGBA, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..hal.outputs import PlantOutputs
-from ..hal.tf import CONTACT_MARKER_PERIOD_S, ODOM_FRAME, Scene, terrain_profile, terrain_triangles
-from ..physics.params import WHEEL_ORDER
+from ..hal.tf import (
+    CONTACT_MARKER_PERIOD_S,
+    ODOM_FRAME,
+    Scene,
+    Scene3D,
+    terrain_grid,
+    terrain_profile,
+    terrain_triangles,
+)
 from ..physics.terrain import Terrain
 from ..physics.urdf import WHEEL_Y_M, Transform
 
@@ -57,7 +64,7 @@ def _point(p: tuple[float, float, float]) -> Point:
 class ScenePublisher:
     """Publishers of one plant node; :meth:`publish` on every tick with the tick's stamp and outputs."""
 
-    def __init__(self, node: Node, scene: Scene, qos: QoSProfile, link_tf: bool, terrain: Terrain | None,
+    def __init__(self, node: Node, scene: Scene | Scene3D, qos: QoSProfile, link_tf: bool, terrain: Terrain | None,
                  x_start_m: float, stamp: Any) -> None:
         self.scene, self.link_tf = scene, link_tf
         self.pub_tf = node.create_publisher(TFMessage, "/tf", qos) if TFMessage is not None else None
@@ -72,6 +79,8 @@ class ScenePublisher:
                 self._latch(node, TFMessage, "/tf_static", TFMessage(transforms=static))
         if terrain is not None:
             self._latch(node, MarkerArray, "terrain_markers", self._terrain(terrain, x_start_m, stamp))
+        elif isinstance(scene, Scene3D):
+            self._latch(node, MarkerArray, "terrain_markers", self._terrain3d(scene, x_start_m, stamp))
 
     def _latch(self, node: Node, msg_type: Any, topic: str, msg: Any) -> None:
         pub = node.create_publisher(msg_type, topic, LATCHED)
@@ -92,7 +101,7 @@ class ScenePublisher:
     def _contacts(self, out: PlantOutputs, stamp: Any) -> MarkerArray:
         arrows = {(a.wheel, a.kind): a for a in self.scene.contact_arrows(out)}
         markers = []
-        for k, wheel in enumerate(WHEEL_ORDER):
+        for k, wheel in enumerate(self.scene.wheel_names):
             for kind in ("normal", "traction"):
                 m = Marker(ns=f"contact_{kind}", id=k, type=Marker.ARROW)
                 m.header.stamp, m.header.frame_id = stamp, ODOM_FRAME
@@ -107,6 +116,15 @@ class ScenePublisher:
                     m.pose.orientation.w = 1.0
                 markers.append(m)
         return MarkerArray(markers=markers)
+
+    def _terrain3d(self, scene: Scene3D, x_start_m: float, stamp: Any) -> MarkerArray:
+        surface = Marker(ns="terrain", id=0, type=Marker.TRIANGLE_LIST, action=Marker.ADD)
+        surface.points = [_point(p) for p in terrain_grid(scene.terrain, x_start_m)]
+        surface.scale.x = surface.scale.y = surface.scale.z = 1.0
+        surface.color = _color("ground")
+        surface.header.stamp, surface.header.frame_id = stamp, ODOM_FRAME
+        surface.pose.orientation.w = 1.0
+        return MarkerArray(markers=[surface])
 
     def _terrain(self, terrain: Terrain, x_start_m: float, stamp: Any) -> MarkerArray:
         profile = terrain_profile(terrain, x_start_m)

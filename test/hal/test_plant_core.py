@@ -271,7 +271,7 @@ class FaultyBackend(Backend):
     def from_options(cls, params: RoverParams, options: dict[str, Any]) -> FaultyBackend:
         return cls()
 
-    def _write(self, volts: tuple[float, float, float]) -> None:
+    def _write(self, volts: tuple[float, ...]) -> None:
         self.written.append(volts)
 
     def _update(self, t_s: float, max_steps: int) -> bool:

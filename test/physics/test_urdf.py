@@ -112,7 +112,7 @@ def test_the_urdf_command(tmp_path):
     assert out.read_text() == SHIPPED.read_text()
     p = subprocess.run([str(CLI), "urdf"], capture_output=True, text=True, timeout=60)
     assert p.stdout == SHIPPED.read_text()
-    for bad, word in ((["--model", "spatial"], "spatial"), (["-o", str(tmp_path / "x.txt")], ".urdf"),
+    for bad, word in ((["--model", "lunar"], "lunar"), (["-o", str(tmp_path / "x.txt")], ".urdf"),
                       (["-o", str(tmp_path / "nope" / "r.urdf")], "does not exist"),
                       (["--config", str(tmp_path / "missing.yaml")], "missing.yaml")):
         p = subprocess.run([str(CLI), "urdf", *bad], capture_output=True, text=True, timeout=60)

@@ -81,7 +81,7 @@ class FirstOrderBackend(Backend):
     def _close(self) -> None:
         self._log("close")
 
-    def _write(self, volts: tuple[float, float, float]) -> None:
+    def _write(self, volts: tuple[float, ...]) -> None:
         if self.send_fail is not None and self.send_fail.exists():
             self._enter_fault("send failed: no acknowledgement from the bus")
             raise BackendFault("send failed: no acknowledgement from the bus")

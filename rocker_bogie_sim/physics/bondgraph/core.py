@@ -93,7 +93,19 @@ class BondGraph:
         self.integrators[state] = junction
 
     def bonds_of(self, element: str) -> list[Bond]:
-        return [b for b in self.bonds if element in (b.src, b.dst)]
+        """The bonds at ``element``, in bond order (an index, rebuilt when the bond list changed: the causality
+        assignment asks tens of thousands of times, and a scan per call made the spatial graph's build slow)."""
+        key = (id(self.bonds), len(self.bonds))
+        index = self.__dict__.get("_bond_index")
+        if index is None or index[0] != key:
+            by: dict[str, list[Bond]] = {}
+            for b in self.bonds:
+                by.setdefault(b.src, []).append(b)
+                if b.dst != b.src:
+                    by.setdefault(b.dst, []).append(b)
+            index = (key, by)
+            self.__dict__["_bond_index"] = index
+        return list(index[1].get(element, ()))
 
     def remove(self, prefix: str) -> None:
         """Remove every element whose group is ``prefix`` (swapping a sub-graph)."""
