@@ -1,6 +1,6 @@
 """Benchmark of the plant node at 1 kHz physics and 100 Hz publishing, measured in one run.
 
-    python scripts/bench_plant.py [--seconds 60]
+    python scripts/bench_plant.py [--seconds 60] [--model planar|spatial]
 
 Starts ``plant`` as a process, drives it with the nominal voltage and prints: the CPU share
 of one core (from /proc), the tick jitter (deviation of the tick interval from the 10 ms
@@ -30,7 +30,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rocker_bogie_msgs.msg import MotorStates, PlantStatus, WheelVoltages  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-WHEELS = ["front", "middle", "rear"]
+WHEELS = {"planar": ["front", "middle", "rear"],
+          "spatial": ["front_left", "front_right", "middle_left", "middle_right", "rear_left", "rear_right"]}
 
 
 def cpu_seconds(pid: int) -> float:
@@ -43,8 +44,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
                     help="a plant parameter (repeatable), e.g. -p publish_link_tf:=false")
+    ap.add_argument("--model", choices=sorted(WHEELS), default="planar",
+                    help="the plant's model (spatial: six wheels; default planar)")
     args = ap.parse_args(argv)
+    wheels = WHEELS[args.model]
     params = [arg for p in args.param for arg in ("-p", p)]
+    if args.model != "planar":
+        params += ["-p", f"model:={args.model}"]
     plant = subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.ros.plant_node", "--ros-args", *params,
                               "--log-level", "warn"])
     rclpy.init()
@@ -62,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     node.create_subscription(MotorStates, "motor_states", on_motor, 100)
     try:
         while not arrivals:
-            pub.publish(WheelVoltages(names=WHEELS, volts=[9.5] * 3))
+            pub.publish(WheelVoltages(names=wheels, volts=[9.5] * len(wheels)))
             rclpy.spin_once(node, timeout_sec=0.05)
         time.sleep(1.0)
         arrivals.clear()
@@ -80,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
                 seen_volts.clear()
                 next_step = now + 0.5
             if now >= next_cmd or (pending is not None and pending[0] == now):
-                pub.publish(WheelVoltages(names=WHEELS, volts=[level] * 3))
+                pub.publish(WheelVoltages(names=wheels, volts=[level] * len(wheels)))
                 next_cmd = now + 0.05
             rclpy.spin_once(node, timeout_sec=0.002)
             if pending is not None:
@@ -99,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     lat = np.array(latencies) * 1000.0
     overruns = status[-1].overruns if status else -1
     rtf = status[-1].real_time_factor if status else float("nan")
-    print(f"plant at 1 kHz physics / 100 Hz publishing, {wall1 - wall0:.0f} s measured"
+    print(f"plant ({args.model}) at 1 kHz physics / 100 Hz publishing, {wall1 - wall0:.0f} s measured"
           + (f" ({', '.join(args.param)})" if args.param else "") + ":")
     print(f"  CPU: {100 * (cpu1 - cpu0) / (wall1 - wall0):.1f} % of one core")
     ticks = status[2:] or status  # skip the start-up periods
@@ -125,6 +131,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  command-to-report latency (until motor_states shows it; publishing every 10 ms): p50 "
           f"{np.percentile(lat, 50):.2f} ms, p99 {np.percentile(lat, 99):.2f} ms ({len(lat)} steps)")
     print(f"  overruns: {overruns}; real-time factor {rtf:.4f}")
+    print(f"  load average at the end (1, 5, 15 min): {', '.join(f'{v:.2f}' for v in os.getloadavg())} "
+          f"on {os.cpu_count()} cores")
     return 0
 
 

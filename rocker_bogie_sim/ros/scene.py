@@ -70,6 +70,8 @@ class ScenePublisher:
         self.pub_tf = node.create_publisher(TFMessage, "/tf", qos) if TFMessage is not None else None
         self.pub_contacts = node.create_publisher(MarkerArray, "contact_markers", qos)
         self._next_markers_s = -1.0
+        self._markers: MarkerArray | None = None
+        self._arrow_points: list[list[Point]] = []
         self._tf_msgs: dict[str, Any] = {}  # the last tick's messages, refilled (publish serialises them at once)
         self.latched: list[Any] = []  # published once: transient local keeps the message for late joiners
         if link_tf:
@@ -99,23 +101,36 @@ class ScenePublisher:
             self.pub_contacts.publish(self._contacts(out, stamp))
 
     def _contacts(self, out: PlantOutputs, stamp: Any) -> MarkerArray:
-        arrows = {(a.wheel, a.kind): a for a in self.scene.contact_arrows(out)}
-        markers = []
-        for k, wheel in enumerate(self.scene.wheel_names):
-            for kind in ("normal", "traction"):
-                m = Marker(ns=f"contact_{kind}", id=k, type=Marker.ARROW)
-                m.header.stamp, m.header.frame_id = stamp, ODOM_FRAME
-                arrow = arrows.get((wheel, kind))
-                if arrow is None:  # not in contact, or not known: the arrow goes
-                    m.action = Marker.DELETE
-                else:
-                    m.action = Marker.ADD
-                    m.points = [_point(arrow.start), _point(arrow.end)]
+        """The arrows, in one MarkerArray built once and refilled (a Marker is costly to build)."""
+        wheels = self.scene.wheel_names
+        if self._markers is None:
+            markers = []
+            for k, _ in enumerate(wheels):
+                for kind in ("normal", "traction"):
+                    m = Marker(ns=f"contact_{kind}", id=k, type=Marker.ARROW, action=Marker.DELETE)
+                    m.header.frame_id = ODOM_FRAME
                     m.scale.x, m.scale.y, m.scale.z = 0.012, 0.025, 0.03  # shaft and head diameter, head length
                     m.color = _color(kind)
                     m.pose.orientation.w = 1.0
-                markers.append(m)
-        return MarkerArray(markers=markers)
+                    markers.append(m)
+            self._markers = MarkerArray(markers=markers)
+            self._arrow_points = [[Point(), Point()] for _ in markers]
+        arrows = {(a.wheel, a.kind): a for a in self.scene.contact_arrows(out)}
+        k = 0
+        for wheel in wheels:
+            for kind in ("normal", "traction"):
+                m = self._markers.markers[k]
+                m.header.stamp = stamp
+                arrow = arrows.get((wheel, kind))
+                if arrow is None:  # not in contact, or not known: the arrow goes
+                    m.action, m.points = Marker.DELETE, []
+                else:
+                    start, end = self._arrow_points[k]
+                    start.x, start.y, start.z = arrow.start
+                    end.x, end.y, end.z = arrow.end
+                    m.action, m.points = Marker.ADD, self._arrow_points[k]
+                k += 1
+        return self._markers
 
     def _terrain3d(self, scene: Scene3D, x_start_m: float, stamp: Any) -> MarkerArray:
         surface = Marker(ns="terrain", id=0, type=Marker.TRIANGLE_LIST, action=Marker.ADD)
