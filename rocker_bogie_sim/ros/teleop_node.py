@@ -13,6 +13,7 @@ straight; with ``model`` spatial they turn it (the controller's corner steering)
 
 from __future__ import annotations
 
+import os
 import select
 import sys
 import termios
@@ -92,7 +93,9 @@ def main(args: list[str] | None = None) -> int:
         while rclpy.ok():
             ready, _, _ = select.select([sys.stdin], [], [], 0.02)
             if ready:
-                key = sys.stdin.read(1)
+                # One byte from the descriptor: sys.stdin's buffer would take several keys at once and leave
+                # the rest where select() does not see them (a Ctrl-C among them waited for the next key).
+                key = os.read(fd, 1).decode(errors="replace")
                 if key in ("\x03", ""):
                     break
                 if key in TURNS and not turns:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import pty
+import select
 import subprocess
 import sys
 import time
@@ -50,6 +51,13 @@ def test_keys_drive_and_quitting_sends_a_stop():
     assert got[-1] == 0.0
 
 
+def press(fd: int, key: str) -> None:
+    """Press ``key`` in the terminal and read what the teleop printed (a full terminal would block it)."""
+    os.write(fd, key.encode())
+    while select.select([fd], [], [], 0.0)[0]:
+        os.read(fd, 4096)
+
+
 def test_turning_keys_turn_the_spatial_rover_and_are_ignored_by_the_planar_one():
     from geometry_msgs.msg import Twist
 
@@ -64,13 +72,22 @@ def test_turning_keys_turn_the_spatial_rover_and_are_ignored_by_the_planar_one()
                                      f"model:={model}"], stdin=slave, stdout=slave, stderr=subprocess.PIPE, text=True)
             procs.append((proc, master))
             os.close(slave)
+            printed = bytearray()
+
+            def read(fd: int = master, printed: bytearray = printed) -> None:
+                while select.select([fd], [], [], 0.0)[0]:
+                    printed.extend(os.read(fd, 4096))
+
+            # Up once it printed its keys (then its terminal goes raw) and published: keys sent before are lost.
+            assert h.spin_until(lambda out=printed: b"current speed" in out, 30.0, every=read), "teleop printed nothing"
+            got.clear()
             assert h.spin_until(lambda: len(got) > 0, 30.0), "teleop published nothing"
             seen: dict[str, set[tuple[float, float]]] = {}
             for key in "ujo.m" if model == "spatial" else "ju":
                 got.clear()
                 end = time.monotonic() + 0.4
                 h.spin_until(lambda end=end: time.monotonic() > end, 5.0,
-                             every=lambda key=key, fd=master: os.write(fd, key.encode()))
+                             every=lambda key=key, fd=master: press(fd, key))
                 seen[key] = {(round(v, 6), round(w, 6)) for v, w in got}
             if model == "spatial":  # teleop_twist_keyboard's (x, th) per key, at 0.16 m/s and 0.5 rad/s
                 expected = {"u": (0.16, 0.5), "j": (0.0, 0.5), "o": (0.16, -0.5), ".": (-0.16, 0.5),
