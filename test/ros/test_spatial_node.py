@@ -13,6 +13,7 @@ import pytest
 
 from rocker_bogie_sim.physics.spatial.params3d import load_params3d
 from rocker_bogie_sim.physics.spatial.simplant3d import JOINTS3D, STEERED_NAMES, WHEEL_NAMES3D
+from rocker_bogie_sim.physics.urdf import spatial_robot, urdf_text3d
 
 from ..conftest import VENV
 from .test_plant_node import Harness, start_plant
@@ -35,11 +36,17 @@ class Harness3D(Harness):
         self.imu: list[Any] = []
         self.motors: list[Any] = []
         self.urdf: list[str] = []
+        self.tf: list[Any] = []
+        self.tf_static: list[Any] = []
+        from tf2_msgs.msg import TFMessage
+
+        self.node.create_subscription(TFMessage, "/tf", self.tf.append, 10)
         self.node.create_subscription(Imu, "imu", self.imu.append, 10)
         self.node.create_subscription(MotorStates, "motor_states", self.motors.append, 10)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.node.create_subscription(String, "robot_description", lambda m: self.urdf.append(m.data), latched)
+        self.node.create_subscription(TFMessage, "/tf_static", self.tf_static.append, latched)
 
     def steer(self, names: list[str], angles: list[float]) -> None:
         self.steer_pub.publish(self.SteeringAngles(names=names, angles=angles))
@@ -71,7 +78,18 @@ def test_the_spatial_plant_publishes_six_wheels_and_takes_steering(spatial):
     weight = sum(w.normal_force for w in cf.wheels)
     assert math.isclose(weight, load_params3d().weight_n, rel_tol=0.05)  # at rest: the six wheels carry the weight
     assert all(w.in_contact and abs(w.contact_point[2]) < 0.01 for w in cf.wheels)  # flat ground at z = 0
-    assert h.spin_until(lambda: bool(h.urdf), 10.0) and 'name="steer_front_left"' in h.urdf[0]
+    assert h.spin_until(lambda: bool(h.urdf) and bool(h.tf_static) and bool(h.tf), 10.0)
+    assert h.urdf[0] == urdf_text3d(load_params3d())
+    # /tf and /tf_static: one tree rooted at odom over every link of the URDF, no frame from two sources
+    edges = [(t.header.frame_id, t.child_frame_id) for m in (h.tf[-1], h.tf_static[-1]) for t in m.transforms]
+    children = [c for _, c in edges]
+    assert len(children) == len(set(children))
+    assert set(children) == {link.name for link in spatial_robot(load_params3d()).links} | {"base_link"} - {"odom"}
+    parents = dict((c, p) for p, c in edges)
+    for frame in children:
+        while frame in parents:
+            frame = parents[frame]
+        assert frame == "odom"
     # Steer the corners, then drive: the rover turns left; odometry and imu agree on the orientation.
     angles = [0.3, 0.3, -0.3, -0.3]
     h.wait_s(2.0, every=lambda: (h.steer(list(STEERED_NAMES), angles), h.send([6.0] * 6, list(WHEEL_NAMES3D))))

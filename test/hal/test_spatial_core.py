@@ -1,0 +1,82 @@
+"""The plant core with model spatial (no ROS): six-wheel voltage commands, steering commands and their
+checks, and the outputs at rest against closed forms (the weight on the wheels, the IMU's specific force)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pytest
+
+from rocker_bogie_sim import params_schema as schema
+from rocker_bogie_sim.hal.checks import startup_problem, validate_steering
+from rocker_bogie_sim.hal.imu import SpatialImu
+from rocker_bogie_sim.hal.outputs import Odometry3D
+from rocker_bogie_sim.hal.plant_core import PlantCore, start_backend
+from rocker_bogie_sim.physics.spatial.params3d import load_params3d
+from rocker_bogie_sim.physics.spatial.simplant3d import JOINTS3D, STEERED_NAMES, WHEEL_NAMES3D
+
+STEERED = list(STEERED_NAMES)
+
+
+@pytest.mark.parametrize(("names", "angles", "why"), [
+    (["front_left"], [math.nan], "angles[0] = nan is not finite"),
+    (["front_left", "rear_left"], [0.1], "names has 2 entries but angles has 1"),
+    ([], [], "no steering angles; send some of front_left, front_right, rear_left, rear_right"),
+    (["middle_left"], [0.1], "unknown steered wheel 'middle_left'; allowed: front_left, front_right, rear_left, "
+                             "rear_right"),
+    (["rear_right", "rear_right"], [0.1, 0.2], "steered wheel names repeat: rear_right, rear_right"),
+])
+def test_malformed_steering_is_refused_with_one_line(names, angles, why):
+    assert validate_steering(names, angles, STEERED) == why
+
+
+def test_planar_has_no_steering_and_spatial_needs_the_sim_backend():
+    assert validate_steering(["front_left"], [0.1], ()) == "this rover has no steering servos (model planar)"
+    cfg = {name: o.default for name, o in schema.PLANT.items()} | {"model": "spatial", "backend": "vesc"}
+    assert "runs with backend 'sim' only" in startup_problem(cfg, ["sim", "vesc"])
+    assert "unknown" in startup_problem(cfg | {"model": "lunar"}, ["sim", "vesc"])
+
+
+class Log(list):
+    def __call__(self, level: str, message: str) -> None:
+        self.append((level, message))
+
+
+def test_spatial_core_takes_six_voltages_and_steering_and_carries_the_weight_at_rest():
+    p3 = load_params3d()
+    cfg: dict[str, Any] = {name: o.default for name, o in schema.PLANT.items()} | {"model": "spatial"}
+    backend = start_backend(p3.planar, cfg, p3)
+    log = Log()
+    core = PlantCore(p3.planar, cfg, backend, now_s=0.0, log=log)
+    try:
+        out, _ = core.tick(0.0)
+        assert out is not None and out.wheels == WHEEL_NAMES3D and out.joints.names == list(JOINTS3D)
+        for k in range(1, 51):  # 0.5 s at rest
+            out, _ = core.tick(k * 0.01)
+        assert out is not None and out.contacts is not None
+        assert math.isclose(sum(out.contacts.normal_n), p3.weight_n, rel_tol=1e-3)  # six wheels carry the weight
+        o = out.odometry
+        assert isinstance(o, Odometry3D)
+        imu = SpatialImu(p3.planar.gravity_m_s2)
+        imu.read(0.49, o)
+        _, rates, accel = imu.read(0.5, o)  # at rest on flat ground: (0, 0, g), no rates
+        assert max(map(abs, rates)) < 1e-6 and math.isclose(accel[2], p3.planar.gravity_m_s2, rel_tol=1e-6)
+        # Commands: six names; steering, a subset, with a malformed one counted as a rejected command.
+        assert not core.command(["front", "middle", "rear"], [1.0] * 3, 0.5)
+        assert core.command(list(WHEEL_NAMES3D), [0.0] * 6, 0.5)
+        assert core.steer(["front_left", "rear_right"], [0.3, -10.0], 0.5)  # -10 rad: clamped to the limit
+        assert not core.steer(["front_left", "bogus"], [0.1, 0.1], 0.5)
+        assert (core.accepted, core.rejected, core.steering_accepted) == (1, 2, 1)
+        assert backend.steer_rad == [0.3, 0.0, 0.0, -p3.steering.angle_limit_rad]
+        assert any(m.startswith("rejected steering_angles") and "bogus" in m for _, m in log)
+        for k in range(51, 151):  # 1 s: the servos reach their commands (rate limit 2 rad/s)
+            core.command(list(WHEEL_NAMES3D), [0.0] * 6, k * 0.01)
+            out, _ = core.tick(k * 0.01)
+        assert out is not None
+        q = dict(zip(out.joints.names, out.joints.position, strict=True))
+        assert math.isclose(q["steer_front_left"], 0.3, abs_tol=2e-3) and abs(q["steer_front_right"]) < 2e-3
+        assert out.steer_command_rad == (0.3, 0.0, 0.0, -p3.steering.angle_limit_rad)
+    finally:
+        backend.deactivate()
+        backend.close()
