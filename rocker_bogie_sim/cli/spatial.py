@@ -162,7 +162,7 @@ def cmd_simulate_spatial(args: argparse.Namespace) -> int:
     x0 = start_state3d(model, x_rear, steer=steer)
     wall = time.perf_counter()
     if control == "speed":
-        from ..control.spatial import run_speed_control3d
+        from ..control.offline3d import run_speed_control3d
 
         cmd = corner_steering(params, info["reference_speed_m_s"], info["yaw_rate_command_rad_s"])
         run, held = run_speed_control3d(model, cmd.wheel_speed_rad_s, steer, duration, x0, args.control_rate,
