@@ -358,6 +358,9 @@ def profile(path: str | Path) -> Terrain:
 
 ROUGH_BEHIND_M = 1.0
 """A rough profile starts this far behind x = 0 (where a run's rear wheel starts)."""
+ROUGH_MODES = 64
+"""Cosine modes of a rough profile: those of the 2.5D field (spatial.terrain25d.ROUGH_MODES)."""
+MAX_SEED = 2 ** 63 - 1
 MAX_ROUGH_SEGMENTS = 4000
 """Most segments of a rough profile (the contact's cost grows with them)."""
 
@@ -368,8 +371,6 @@ def rough(rms_m: float = 0.02, correlation_m: float = 0.3, seed: int = 0, length
     rms^2 exp(-d^2 / correlation^2), random-phase method), as a polyline from ``ROUGH_BEHIND_M`` behind
     x = 0 to ``length_m`` ahead, one vertex every correlation / 8 (at least 5 mm); the end segments run
     on as rays. The same four values always give the same profile."""
-    from .spatial.terrain25d import MAX_SEED, Rough
-
     def bad(key: str, value: float, allowed: str) -> TerrainError:
         return TerrainError(f"terrain 'rough': {key}={value:g} is out of range: use {allowed}")
 
@@ -387,7 +388,17 @@ def rough(rms_m: float = 0.02, correlation_m: float = 0.3, seed: int = 0, length
         raise TerrainError(f"terrain 'rough': length={length_m:g} with correlation={correlation_m:g} makes {n - 1} "
                            f"segments (one per correlation / 8), at most {MAX_ROUGH_SEGMENTS}: use a shorter length")
     x = np.linspace(-ROUGH_BEHIND_M, length_m, n)
-    h, _, _ = Rough(float(rms_m), float(correlation_m), int(seed)).evaluate(x, np.zeros(n))
+    # The 2.5D field's modes (spatial.terrain25d.Rough: the same draws from the same generator) at y = 0,
+    # with its arithmetic (a test holds the two equal); not imported from there, which imports this module.
+    rng = np.random.default_rng(int(seed))
+    k = rng.normal(0.0, math.sqrt(2.0) / correlation_m, size=(ROUGH_MODES, 2))
+    phase = rng.uniform(0.0, 2.0 * math.pi, size=ROUGH_MODES)
+    a = rms_m * math.sqrt(2.0 / ROUGH_MODES)
+    h = np.empty(n)
+    for lo in range(0, n, 8192):
+        sl = slice(lo, lo + 8192)
+        arg = np.outer(x[sl], k[:, 0].copy()) + np.outer(np.zeros(n)[sl], k[:, 1].copy()) + phase
+        h[sl] = (a * np.cos(arg)).sum(axis=1)
     return Terrain(np.column_stack([x, h]),
                    spec=f"rough:rms={rms_m:g},correlation={correlation_m:g},seed={int(seed)},length={length_m:g}")
 
