@@ -1,6 +1,6 @@
 """What each control law buys, measured: python scripts/bench_control.py [--quick] [--workers N]
 
-Writes docs/img/control_*.png and out/bench_control/results.json, and prints every figure of
+Writes docs/img/control_*.png and docs/data/control_results.json, and prints every figure of
 docs/control.md:
 
 1. climb maps (step and ditch; open, traction, climb at 0.16 m/s, limit 24 V) with the quasi-static
@@ -46,7 +46,7 @@ from rocker_bogie_sim.physics.terrain import Terrain, parse_terrain
 
 ROOT = Path(__file__).resolve().parents[1]
 IMG = ROOT / "docs" / "img"
-OUT = ROOT / "out" / "bench_control"
+OUT = ROOT / "docs" / "data"
 SPEED = 0.16
 LIMIT_V = 24.0
 MAP_LAWS = ("open", "traction", "climb")
@@ -58,16 +58,18 @@ def with_mu(p: RoverParams, mu: float) -> RoverParams:
 
 
 def maps(p: RoverParams, quick: bool, workers: int, kinds: list[str], stride_m: float, oracle_too: bool,
-         results: dict, path: Path) -> dict:
+         results: dict, path: Path, laws: tuple[str, ...] = MAP_LAWS) -> dict:
     heights = [0.04, 0.1, 0.16] if quick else [round(stride_m * k, 2) for k in range(1, round(0.2 / stride_m) + 1)]
     mus = list(TABLE_MUS)
     out: dict = results.setdefault("maps", {})
     for kind in kinds:
         t0 = time.perf_counter()
-        res = law_climb_maps(p, kind, heights, mus, MAP_LAWS, SPEED, LIMIT_V, workers=workers)
+        res = law_climb_maps(p, kind, heights, mus, laws, SPEED, LIMIT_V, workers=workers)
         oracle = law_climb_maps(p, kind, heights, mus, ("traction",), SPEED, LIMIT_V, workers=workers,
                                 oracle=True) if oracle_too else None
-        out[kind] = {"heights_m": heights, "frictions": mus, "wall_s": time.perf_counter() - t0, "laws": {}}
+        prev = out.get(kind, {})
+        kept = prev.get("laws", {}) if prev.get("heights_m") == heights else {}  # the other laws' maps stay
+        out[kind] = {"heights_m": heights, "frictions": mus, "wall_s": time.perf_counter() - t0, "laws": kept}
         for law, cmap in res.items():
             save_climb_map(cmap, IMG / f"control_climbmap_{kind}_{law}.png",
                            drive=f"'{law}' at {SPEED:g} m/s (limit {LIMIT_V:g} V)")
@@ -76,10 +78,10 @@ def maps(p: RoverParams, quick: bool, workers: int, kinds: list[str], stride_m: 
                 "crossed": sorted((c.height_m, c.friction) for c in cmap.cells if c.outcome == "crossed"),
                 "outcomes": {f"{c.height_m:g}@{c.friction:g}": c.outcome + (f" ({c.wheel})" if c.wheel else "")
                              for c in cmap.cells}}
-        for law in MAP_LAWS:
+        for law in laws:
             print(f"{kind} {law:<9} largest crossed (m) at mu " +
                   ", ".join(f"{mu:g}: {out[kind]['laws'][law]['largest_m'][f'{mu:g}']}" for mu in mus), flush=True)
-        if oracle is not None:
+        if oracle is not None and "traction" in out[kind]["laws"]:
             oc = oracle["traction"]
             out[kind]["laws"]["traction_oracle"] = {
                 "largest_m": {f"{mu:g}": largest_crossed_m(oc, mu) for mu in mus},
@@ -163,10 +165,10 @@ def figures(results: dict) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    eff = results["efficiency"]
+    eff = results.get("efficiency", {})
     labels = ["open", "speed", "coordinated", "traction", "traction --oracle"]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.0))
-    for ax, (case, r) in zip(axes, eff.items(), strict=True):
+    for ax, (case, r) in zip(axes, eff.items(), strict=False):  # none before the efficiency part ran
         e = [r[k]["energy_per_m_j"] for k in labels]
         s = [1e3 * r[k]["mean_slip_all_m_s"] for k in labels]
         x = np.arange(len(labels))
@@ -178,11 +180,26 @@ def figures(results: dict) -> None:
         ax.set_ylim(0, max(e) * 1.3)
         ax.set_title(f"{case}: traction {100 * r['traction_saving']:.0f}% below speed", fontsize=9)
     fig.tight_layout()
-    fig.savefig(IMG / "control_energy.png", dpi=110)
+    if eff:
+        fig.savefig(IMG / "control_energy.png", dpi=110)
     plt.close(fig)
+    import matplotlib.image as mpimg
+
+    for kind in results.get("maps", {}):  # the three laws' maps side by side (the README's picture)
+        paths = [IMG / f"control_climbmap_{kind}_{law}.png" for law in MAP_LAWS]
+        if all(q.exists() for q in paths):
+            fig, axes = plt.subplots(1, len(paths), figsize=(6.0 * len(paths), 4.6))
+            for ax, q in zip(axes, paths, strict=True):
+                ax.imshow(mpimg.imread(q))
+                ax.axis("off")
+            fig.tight_layout()
+            fig.savefig(IMG / f"control_climbmaps_{kind}.png", dpi=90)
+            plt.close(fig)
     for kind, m in results.get("maps", {}).items():
         fig, ax = plt.subplots(figsize=(6, 3.6))
         for law, colour in (("open", "#bdbdbd"), ("traction", "#4daf4a"), ("climb", "#984ea3")):
+            if law not in m["laws"]:
+                continue
             lg = m["laws"][law]["largest_m"]
             mus = [float(k) for k in lg]
             ax.plot(mus, [100 * (v or 0.0) for v in lg.values()], "o-", color=colour, label=law)
@@ -204,10 +221,14 @@ def main() -> int:
     ap.add_argument("--kinds", default="step,ditch", help="the maps' obstacles (default step,ditch)")
     ap.add_argument("--stride", type=float, default=0.02, help="the maps' height step, from it to 0.2 m (default 0.02)")
     ap.add_argument("--no-oracle-map", action="store_true", help="skip traction --oracle on the maps")
+    ap.add_argument("--results", type=Path, default=OUT / "control_results.json",
+                    help="the results file (default docs/data/control_results.json)")
+    ap.add_argument("--laws", default=",".join(MAP_LAWS),
+                    help=f"the maps' laws (default {','.join(MAP_LAWS)}; the others' maps in the results stay)")
     args = ap.parse_args()
     IMG.mkdir(parents=True, exist_ok=True)
     OUT.mkdir(parents=True, exist_ok=True)
-    path = OUT / "results.json"
+    path = args.results
     results = json.loads(path.read_text()) if path.exists() and args.only else {}
     p = load_params()
     t0 = time.perf_counter()
@@ -217,10 +238,9 @@ def main() -> int:
         results["estimator"] = estimator(p)
     if args.only in (None, "maps"):
         results["maps"] = maps(p, args.quick, args.workers, args.kinds.split(","), args.stride,
-                               not args.no_oracle_map, results, path)
+                               not args.no_oracle_map, results, path, tuple(args.laws.split(",")))
     path.write_text(json.dumps(results, indent=1) + "\n")
-    if "efficiency" in results:
-        figures(results)
+    figures(results)
     print(f"wrote {path} and docs/img/control_*.png in {time.perf_counter() - t0:.0f} s")
     return 0
 
