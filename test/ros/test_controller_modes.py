@@ -198,5 +198,7 @@ def test_climb_mode_crosses_a_step_that_speed_mode_stalls_on():
     goal = face_x + 0.1 + 0.02  # the rear wheel's centre past the face by a wheel radius: crossed
     x_speed = _drive_over_step("speed", 14.0, goal)
     assert x_speed < face_x - 0.09, x_speed  # the rear wheel stays at the face (its centre a radius before it)
-    x_climb = _drive_over_step("climb", 20.0, goal)
+    # Each attempt backs off longer (backoff_s times the attempt): a first attempt that the command
+    # timing over DDS leaves short needs the second one, which ends after about 25 s.
+    x_climb = _drive_over_step("climb", 40.0, goal)
     assert x_climb > goal, x_climb
