@@ -43,29 +43,7 @@ class Snapshot:
     voltage: list[float]
 
 
-class SteppedPlant:
-    """What a real-time plant shares: whole fixed steps of its ``stepper`` (period ``dt``, inputs ``u``)
-    up to a target time, and a check that the state is finite."""
-
-    stepper: Stepper
-    dt: float
-    u: np.ndarray
-
-    def advance_to(self, t_target: float, max_steps: int) -> tuple[int, bool]:
-        """Whole steps up to ``t_target``; returns (steps taken, True if capped by max_steps)."""
-        n = math.floor((t_target - self.stepper.t) / self.dt + 1e-9)
-        if n <= 0:
-            return 0, False
-        capped = n > max_steps
-        n = min(n, max_steps)
-        self.stepper.advance(n, self.u)
-        return n, capped
-
-    def healthy(self) -> bool:
-        return bool(np.all(np.isfinite(self.stepper.x)))
-
-
-class SimPlant(SteppedPlant):
+class SimPlant:
     """Fixed-step bond-graph plant for the node."""
 
     def __init__(self, params: RoverParams, terrain: Terrain, physics_rate_hz: float, x_rear_m: float = 0.0) -> None:
@@ -91,6 +69,19 @@ class SimPlant(SteppedPlant):
 
     def set_voltages(self, volts: list[float]) -> None:
         self.u[:3] = volts
+
+    def advance_to(self, t_target: float, max_steps: int) -> tuple[int, bool]:
+        """Whole steps up to ``t_target``; returns (steps taken, True if capped by max_steps)."""
+        n = math.floor((t_target - self.stepper.t) / self.dt + 1e-9)
+        if n <= 0:
+            return 0, False
+        capped = n > max_steps
+        n = min(n, max_steps)
+        self.stepper.advance(n, self.u)
+        return n, capped
+
+    def healthy(self) -> bool:
+        return bool(np.all(np.isfinite(self.stepper.x)))
 
     def snapshot(self) -> Snapshot:
         x = self.stepper.x

@@ -19,12 +19,12 @@ Wheels are named :func:`~.steering.wheel_name` (``front_left`` ...) in the order
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..motor import reflected_inertia_kg_m2, wheel_torque_nm
-from ..plant import SteppedPlant
 from ..simulate import Stepper
 from .kinematics3d import WHEELS3D
 from .params3d import CORNERS, SIDE_SIGN, SIDES, Rover3DParams
@@ -73,7 +73,7 @@ class Snapshot3D:
                          [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
-class SpatialSimPlant(SteppedPlant):
+class SpatialSimPlant:
     """Fixed-step spatial bond-graph plant for the node (inputs held between steps)."""
 
     def __init__(self, params: Rover3DParams, terrain: Terrain25D, physics_rate_hz: float,
@@ -111,6 +111,19 @@ class SpatialSimPlant(SteppedPlant):
     def set_steering(self, angles_rad: list[float]) -> None:
         """Four steering commands (rad), CORNERS order."""
         self.u[6:10] = angles_rad
+
+    def advance_to(self, t_target: float, max_steps: int) -> tuple[int, bool]:
+        """Whole steps up to ``t_target``; returns (steps taken, True if capped by max_steps)."""
+        n = math.floor((t_target - self.stepper.t) / self.dt + 1e-9)
+        if n <= 0:
+            return 0, False
+        capped = n > max_steps
+        n = min(n, max_steps)
+        self.stepper.advance(n, self.u)
+        return n, capped
+
+    def healthy(self) -> bool:
+        return bool(np.all(np.isfinite(self.stepper.x)))
 
     def snapshot(self) -> Snapshot3D:
         x = self.stepper.x
