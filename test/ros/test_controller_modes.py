@@ -191,7 +191,7 @@ def _drive_over_step(mode: str, sim_seconds: float, goal_x_m: float) -> float:
         plant.wait(timeout=15)
 
 
-@pytest.mark.skip(reason="unreliable over DDS: climb crossed the 0.12 m step in 3 of 7 runs on 2026-12-21 "
+@pytest.mark.skip(reason="unreliable over DDS: climb crossed the 0.12 m step in 3 of 8 runs on 2026-12-21 "
                   "(in the others it ended backing off, x_rear 0.05-0.64 m); the offline climb map is the check")
 def test_climb_mode_crosses_a_step_that_speed_mode_stalls_on():
     """0.12 m step, mu 0.6: offline, speed and open stall with the rear wheel at the face and climb
