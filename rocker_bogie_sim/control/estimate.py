@@ -40,7 +40,7 @@ import numpy as np
 
 from ..physics.kinematics import Pose, points
 from ..physics.params import RoverParams
-from .measurements import Measurements
+from .measurements import ImuVelocity, Measurements
 
 PRIOR_WEIGHT_M_S = 0.02
 """Weight of the previous estimate (m/s per rad of change)."""
@@ -154,12 +154,14 @@ class ContactAngleEstimator:
         """The CoM's estimated world velocity (m/s)."""
         self._t_s: float | None = None
         self._turned = [0, 0, 0]
+        self._imu = ImuVelocity()
 
     def reset(self) -> None:
         self.angles_rad = None
         self.velocity_m_s = np.zeros(2)
         self._t_s = None
         self._turned = [0, 0, 0]
+        self._imu.reset()
 
     def update(self, m: Measurements) -> np.ndarray:
         """The contact angles (rad) after these readings (the time step from ``m.t_s``)."""
@@ -170,9 +172,7 @@ class ContactAngleEstimator:
         dt = 0.0 if self._t_s is None else max(m.t_s - self._t_s, 0.0)
         self._t_s = m.t_s
         c, sn = math.cos(m.pitch_rad), math.sin(m.pitch_rad)
-        fx, fy = m.specific_force_m_s2
-        accel = np.array([c * fx - sn * fy, sn * fx + c * fy - p.gravity_m_s2])
-        v = self.velocity_m_s + dt * accel
+        v = self.velocity_m_s + self._imu.change(m, dt, p.gravity_m_s2)
         rims = p.wheel_radius_m * np.array(m.absolute_wheel_rad_s())
         odo = float(np.mean(rims))
         speed = float(np.hypot(*v))

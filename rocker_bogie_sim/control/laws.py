@@ -39,7 +39,7 @@ import numpy as np
 from ..physics.motor import current_for_wheel_torque_a, voltage_v
 from ..physics.params import RoverParams
 from .estimate import ContactAngleEstimator
-from .measurements import Measurements
+from .measurements import ImuVelocity, Measurements
 from .traction import Coordination, Traction, coordinated_speeds, measured_contacts, optimal_traction
 from .wheel import WheelPI
 
@@ -276,16 +276,21 @@ class ClimbLaw(TractionLaw):
         self.mode_s = 0.0
         self.attempts = 0
         self.progress_m_s = 0.0
+        self.imu = ImuVelocity()
         for loop in self.runup:
             loop.integral = 0.0
 
     def _progress(self, m: Measurements, dt_s: float) -> float:
         """Horizontal speed (m/s): the IMU's world acceleration integrated, pulled towards the odometry."""
         c, s = math.cos(m.pitch_rad), math.sin(m.pitch_rad)
-        fx, fy = m.specific_force_m_s2
-        a = np.array([c * fx - s * fy, s * fx + c * fy - self.params.gravity_m_s2])
         odo = self.speed_m_s(m) * np.array([c, s])
-        self.v_world = self.v_world + dt_s * (a + self.progress_gain * (odo - self.v_world))
+        if m.imu_velocity_m_s is None:  # offline: one reading per period
+            fx, fy = m.specific_force_m_s2
+            a = np.array([c * fx - s * fy, s * fx + c * fy - self.params.gravity_m_s2])
+            self.v_world = self.v_world + dt_s * (a + self.progress_gain * (odo - self.v_world))
+        else:  # each reading over its own interval (the controller node)
+            dv = self.imu.change(m, dt_s, self.params.gravity_m_s2)
+            self.v_world = self.v_world + dv + dt_s * self.progress_gain * (odo - self.v_world)
         return float(self.v_world[0])
 
     def _speed_loops(self, m: Measurements, dt_s: float, target_m_s: float) -> Volts:

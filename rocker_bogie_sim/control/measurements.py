@@ -9,12 +9,21 @@ compare the estimator against the truth.
 Frames: planar, X forward, Y up, angles counter-clockwise (the physics core's frame). The IMU is
 at the body CoM G; its specific force is the acceleration less gravity in the body frame,
 ``R(pitch)^T (a_G + (0, g))``: at rest on flat ground (0, g).
+
+Integrating the IMU: offline, one reading covers exactly one control period, so a law integrates
+the specific force over its ``dt``. Over DDS the readings and the controller's ticks are not in
+step (a tick may see no new reading, or several; the plant's readings come at uneven intervals
+of simulated time when it runs late), so the controller sums each reading's acceleration times its
+own interval (the readings' stamps) into ``imu_velocity_m_s``, and a law takes differences of that
+(:class:`ImuVelocity`): every reading counts once, over the time it covers.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..physics.params import WHEEL_ORDER
 from ..physics.plant import Snapshot
@@ -44,6 +53,10 @@ class Measurements:
     """IMU specific force in the body frame (x forward, y up), m/s^2."""
     oracle_contact_angle_rad: tuple[float, float, float] | None = None
     """The plant's true contact angles (comparison only; None on a real rover)."""
+    imu_velocity_m_s: tuple[float, float] | None = None
+    """The IMU's velocity (world x, y; m/s): the running sum of its readings' accelerations (gravity
+    removed) each times its own sample interval, from the readings' stamps; only its changes mean
+    anything. None: no stamped readings (offline), the law integrates the specific force over dt."""
 
     def problem(self) -> str | None:
         """Why these readings are unusable (one line naming the field), or None."""
@@ -65,6 +78,38 @@ class Measurements:
         bogie = self.rocker_rate_rad_s + self.bogie_rate_rad_s
         a, b, c = self.wheel_rel_rad_s
         return (a - bogie, b - bogie, c - self.rocker_rate_rad_s)
+
+
+def world_acceleration_m_s2(pitch_rad: float, specific_force_m_s2: tuple[float, float],
+                            gravity_m_s2: float) -> np.ndarray:
+    """The CoM's world acceleration (x, y) from an IMU reading: R(pitch) f - (0, g)."""
+    c, sn = math.cos(pitch_rad), math.sin(pitch_rad)
+    fx, fy = specific_force_m_s2
+    return np.array([c * fx - sn * fy, sn * fx + c * fy - gravity_m_s2])
+
+
+class ImuVelocity:
+    """The IMU's velocity change from one of a law's readings to its next (world x, y; m/s).
+
+    With ``imu_velocity_m_s`` (the controller node): its difference since the last call, whatever
+    number of readings and ticks lay between (0 at the first call). Without it (offline): the
+    specific force times ``dt_s``.
+    """
+
+    def __init__(self) -> None:
+        self._last: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self._last = None
+
+    def change(self, m: Measurements, dt_s: float, gravity_m_s2: float) -> np.ndarray:
+        if m.imu_velocity_m_s is None:
+            self._last = None
+            return dt_s * world_acceleration_m_s2(m.pitch_rad, m.specific_force_m_s2, gravity_m_s2)
+        v = np.array(m.imu_velocity_m_s, dtype=float)
+        dv = np.zeros(2) if self._last is None else v - self._last
+        self._last = v
+        return dv
 
 
 def from_snapshot(s: Snapshot, target_m_s: float, accel_m_s2: tuple[float, float], gravity_m_s2: float,

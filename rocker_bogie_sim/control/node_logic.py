@@ -18,6 +18,16 @@ and when the last valid one is older than its timeout (``joint_states_timeout_s`
 integrators stay as they were). The clock is the controller's own: it advances at most
 ``MAX_DT_PERIODS`` control periods from one event to the next (a paused process neither winds
 the law's integrators up nor times its inputs out under it).
+
+The law runs on the measurements' time, not on the controller's clock, when the readings are
+stamped (the plant's stamps are its simulated time): its ``dt`` is the change of the joint_states
+stamp from one tick to the next (0 when no new one came; at most ``joint_states_timeout_s``), and
+each IMU reading adds its world acceleration times its own interval, from its stamp and the
+previous reading's, to ``Measurements.imu_velocity_m_s`` (an interval longer than
+``imu_timeout_s``, or a stamp that went back, adds nothing). So a tick that comes late, sees no new
+reading or several, or a plant that falls behind the wall clock, leaves the law's integrals and
+timers as the offline run has them, where one reading covers one period. Unstamped readings (a
+zero stamp) fall back to the controller's clock and the latest reading's specific force.
 """
 
 from __future__ import annotations
@@ -26,7 +36,7 @@ import math
 from collections.abc import Sequence
 
 from .laws import Law
-from .measurements import Measurements
+from .measurements import Measurements, world_acceleration_m_s2
 from .wheel import MAX_DT_PERIODS, twist_problem, wheel_speeds
 
 WHEEL_JOINTS = ("wheel_front", "wheel_middle", "wheel_rear")
@@ -69,6 +79,14 @@ class LawController:
         self.t_s = 0.0
         self._last_event_s: float | None = None
         self._last_tick_t_s: float | None = None
+        self.joints_stamp_s: float | None = None
+        """The stamp of the last valid joint_states (s), None when unstamped."""
+        self.imu_stamp_s: float | None = None
+        self.imu_velocity: tuple[float, float] | None = None
+        """The running sum of the stamped IMU readings' world accelerations times their intervals (m/s)."""
+        self.law_t_s = 0.0
+        """The law's time (s): the sum of the dt it was given."""
+        self._last_tick_stamp_s: float | None = None
 
     def set_law(self, law: Law) -> None:
         """Run ``law`` from the next tick (a mode changed at run time); the inputs it needs follow it."""
@@ -99,8 +117,8 @@ class LawController:
         return None
 
     def joints(self, names: Sequence[str], position: Sequence[float], velocity: Sequence[float],
-               now_s: float) -> str | None:
-        """Take a joint_states; returns why it was rejected, or None."""
+               now_s: float, stamp_s: float | None = None) -> str | None:
+        """Take a joint_states (``stamp_s``: its header stamp, s; 0 or None: unstamped); why rejected, or None."""
         t = self._advance(now_s)
         speeds, problem = wheel_speeds(names, velocity, WHEEL_JOINTS)
         links: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
@@ -125,12 +143,14 @@ class LawController:
             return problem
         self.wheels, self.links = speeds, links
         self.last_joints_s = t
+        self.joints_stamp_s = stamp_s if stamp_s is not None and stamp_s > 0.0 else None
         self.joints_valid = True
         return None
 
     def imu(self, pitch_rad: float, pitch_rate_rad_s: float, fx_m_s2: float, fy_m_s2: float,
-            now_s: float) -> str | None:
-        """Take an IMU reading (planar: pitch nose-up, specific force forward and up); why rejected, or None."""
+            now_s: float, stamp_s: float | None = None) -> str | None:
+        """Take an IMU reading (planar: pitch nose-up, specific force forward and up; ``stamp_s`` its
+        header stamp, 0 or None: unstamped); why rejected, or None."""
         t = self._advance(now_s)
         reading = (float(pitch_rad), float(pitch_rate_rad_s), float(fx_m_s2), float(fy_m_s2))
         problem = _finite(reading, ("pitch", "pitch rate", "acceleration x", "acceleration z"), "imu")
@@ -141,7 +161,19 @@ class LawController:
         self.imu_reading = reading
         self.last_imu_s = t
         self.imu_valid = True
+        if stamp_s is not None and stamp_s > 0.0:
+            self._integrate_imu(reading, float(stamp_s))
         return None
+
+    def _integrate_imu(self, reading: tuple[float, float, float, float], stamp_s: float) -> None:
+        """Add this reading's world acceleration times its interval since the previous stamped one."""
+        vx, vy = self.imu_velocity if self.imu_velocity is not None else (0.0, 0.0)
+        previous, self.imu_stamp_s = self.imu_stamp_s, stamp_s
+        if previous is not None and 0.0 < stamp_s - previous <= self.imu_timeout_s:
+            a = world_acceleration_m_s2(reading[0], (reading[2], reading[3]), self.law.params.gravity_m_s2)
+            dt = stamp_s - previous
+            vx, vy = vx + float(a[0]) * dt, vy + float(a[1]) * dt
+        self.imu_velocity = (vx, vy)
 
     def motors(self, currents_a: Sequence[float], now_s: float) -> str | None:
         """Take the motor currents (WHEEL_ORDER); why rejected, or None."""
@@ -188,21 +220,28 @@ class LawController:
         rocker, bogie, rocker_rate, bogie_rate = self.links
         pitch, rate, fx, fy = self.imu_reading if self.imu_reading is not None else (rocker, rocker_rate, 0.0, 9.81)
         w = self.wheels
-        return Measurements(t_s=self.t_s, target_m_s=target, rocker_rad=rocker, bogie_rad=bogie,
+        return Measurements(t_s=self.law_t_s, target_m_s=target, rocker_rad=rocker, bogie_rad=bogie,
                             rocker_rate_rad_s=rocker_rate, bogie_rate_rad_s=bogie_rate,
                             wheel_rel_rad_s=(w[0], w[1], w[2]), current_a=self.currents, pitch_rad=pitch,
-                            pitch_rate_rad_s=rate, specific_force_m_s2=(fx, fy))
+                            pitch_rate_rad_s=rate, specific_force_m_s2=(fx, fy),
+                            imu_velocity_m_s=self.imu_velocity)
 
     def tick(self, now_s: float) -> list[float] | None:
         """The wheel voltages to publish now, or None before the first valid inputs."""
         t = self._advance(now_s)
         previous, self._last_tick_t_s = self._last_tick_t_s, t
+        stamp, previous_stamp = self.joints_stamp_s, self._last_tick_stamp_s
+        self._last_tick_stamp_s = stamp
         if self.waiting() is not None:
             return None
         if self.holding() is not None:
             self.held_ticks += 1  # the law is not called: its integrators stay as they were
             return [0.0, 0.0, 0.0]
-        dt = self.period_s if previous is None else min(t - previous, self.max_dt_s)
+        if stamp is not None and previous_stamp is not None and stamp >= previous_stamp:
+            dt = min(stamp - previous_stamp, self.joint_states_timeout_s)  # the measurements' time
+        else:
+            dt = self.period_s if previous is None else min(t - previous, self.max_dt_s)
+        self.law_t_s += dt
         volts = list(self.law.update(self.measurements(), dt))
         if not all(math.isfinite(u) for u in volts):  # the laws clamp; never send a non-finite number
             self.held_ticks += 1

@@ -21,8 +21,10 @@ no valid one came for ``joint_states_timeout_s`` or ``imu_timeout_s``. Rejection
 warned about at most every 2 s and reported on /diagnostics (1 Hz), with the hold and its reason.
 ``kp``, ``ki``, ``voltage_limit`` and the timeouts take effect when set while the node runs
 (checked in the on-set callback, applied in the post-set one). The loop runs on the steady clock
-(``use_sim_time`` does not stop it); the law's integrators and the timeouts count at most five
-control periods per tick, so a pause of the process does not wind them up.
+(``use_sim_time`` does not stop it); the timeouts count at most five control periods per tick, so
+a pause of the process does not wind them up. With stamped joint_states and imu (the plant's), the
+law runs on the measurements' time: its dt is the joint_states stamp's change from tick to tick,
+and each imu reading is integrated over its own interval (``control/node_logic.py``).
 """
 
 from __future__ import annotations
@@ -60,6 +62,11 @@ MAX_RATE_HZ = schema.CONTROLLER_MAX_RATE_HZ
 TUNABLE = tuple(name for name, o in schema.CONTROLLER.items() if o.ranged and not o.read_only)
 """Parameters that may change while the node runs (each a finite number in its range)."""
 WARN_EVERY_S = 2.0
+
+
+def _seconds(stamp: Any) -> float:
+    """A header stamp in seconds (0 for an unstamped message)."""
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
 
 
 def number_problem(name: str, value: Any) -> str | None:
@@ -100,7 +107,8 @@ class ControllerNode(Node):
         self.create_subscription(msg_type, "cmd_vel", self._on_cmd,
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.create_subscription(JointState, "joint_states", self._on_joints, 10)
-        self.create_subscription(Imu, "imu", self._on_imu, 10)
+        # Every imu reading is integrated (node_logic): a queue of 1 s, so that a late executor drops none.
+        self.create_subscription(Imu, "imu", self._on_imu, 100)
         self.create_subscription(MotorStates, "motor_states", self._on_motors, 10)
         self.pub = self.create_publisher(WheelVoltages, "wheel_voltages",
                                          QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
@@ -248,14 +256,15 @@ class ControllerNode(Node):
             self._warn("cmd_vel", self.ctl.cmd_rejected, problem)
 
     def _on_joints(self, msg: JointState) -> None:
-        problem = self.ctl.joints(list(msg.name), list(msg.position), list(msg.velocity), time.monotonic())
+        problem = self.ctl.joints(list(msg.name), list(msg.position), list(msg.velocity), time.monotonic(),
+                                  _seconds(msg.header.stamp))
         if problem is not None:
             self._warn("joint_states", self.ctl.joints_rejected, problem + "; wheels at 0 V until a valid one")
 
     def _on_imu(self, msg: Imu) -> None:
         o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
         pitch, rate, fx, fy = planar_from_ros((o.x, o.y, o.z, o.w), w.y, (a.x, a.y, a.z))
-        problem = self.ctl.imu(pitch, rate, fx, fy, time.monotonic())
+        problem = self.ctl.imu(pitch, rate, fx, fy, time.monotonic(), _seconds(msg.header.stamp))
         if problem is not None and self.ctl.needs_imu:
             self._warn("imu", self.ctl.imu_rejected, problem + "; wheels at 0 V until a valid one")
 

@@ -145,20 +145,27 @@ def test_the_plant_publishes_the_imu_at_rest_on_a_slope():
         plant.wait(timeout=15)
 
 
-def _drive_over_step(mode: str, sim_seconds: float, goal_x_m: float) -> float:
-    """Plant and controller as processes, cmd_vel 0.16 m/s from this test, for ``sim_seconds`` of
-    simulated time from the controller's first output (or until the rear wheel passes ``goal_x_m``):
-    the rear wheel's final x."""
+def test_climb_mode_crosses_a_step_that_speed_mode_stalls_on():
+    """0.12 m step, mu 0.6, plant and controller as processes, cmd_vel 0.16 m/s from this test: in
+    speed mode the rover stalls with the rear wheel at the face; switched to climb (a run-time mode
+    change starts a fresh law) it backs off for a run-up and crosses. Offline (the same laws and
+    switch in the offline closed loop): speed stalls from 6 s at x_rear 0.698 m, and climb switched on
+    at 8 s crosses at 12.0 s after one back-off. Times are the plant's stamps (simulated time)."""
     from geometry_msgs.msg import Twist
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
     from rocker_bogie_msgs.msg import WheelVoltages
 
     from .test_plant_node import Harness, start_plant
 
+    face_x = 0.798
+    goal = face_x + 0.1 + 0.02  # the rear wheel's centre past the face by a wheel radius: crossed
     plant = start_plant("terrain:=step:height=0.12,start=0.798", "physics_rate_hz:=4000", "voltage_limit:=24.0")
-    ctrl = start_controller(f"mode:={mode}", "voltage_limit:=24.0")
+    ctrl = start_controller("mode:=speed", "voltage_limit:=24.0")
     h = Harness()
     try:
         pub = h.node.create_publisher(Twist, "cmd_vel", 10)
+        client = h.node.create_client(SetParameters, "/controller/set_parameters")
         volts: list[Any] = []
         h.node.create_subscription(WheelVoltages, "wheel_voltages", volts.append, 10)
         cmd = Twist()
@@ -177,30 +184,27 @@ def _drive_over_step(mode: str, sim_seconds: float, goal_x_m: float) -> float:
         def x_rear() -> float:  # the odometry is at the CoM G, 0.344 m ahead of the rear wheel when level
             return float(h.odom[-1].pose.pose.position.x) - 0.344
 
-        assert h.spin_until(lambda: len(h.odom) > 0 and len(volts) > 0, 60.0, every=drive), "no controller output"
+        def drive_until(t_s: float) -> None:  # simulated time: a loaded machine may run the plant slower
+            h.spin_until(lambda: stamp() - t0 > t_s or x_rear() > goal, 3.0 * (t_s - (stamp() - t0)) + 10.0,
+                         every=drive)
+
+        assert h.spin_until(lambda: len(h.odom) > 0 and len(volts) > 0 and client.service_is_ready(), 60.0,
+                            every=drive), "no controller output"
         t0 = stamp()
-        # Simulated time: on a loaded machine the plant may run slower than the wall clock.
-        h.spin_until(lambda: stamp() - t0 > sim_seconds or x_rear() > goal_x_m, 3.0 * sim_seconds + 30.0,
-                     every=drive)
+        drive_until(6.0)
+        x6 = x_rear()
+        drive_until(8.0)
+        assert x_rear() < face_x - 0.09, x_rear()  # the rear wheel at the face (its centre a radius before it)
+        assert abs(x_rear() - x6) < 0.01, (x6, x_rear())  # and stalled there
+        future = client.call_async(SetParameters.Request(parameters=[Parameter("mode", value="climb")
+                                                                     .to_parameter_msg()]))
+        assert h.spin_until(future.done, 10.0, every=drive) and future.result().results[0].successful
+        # Offline it crosses 4 s after the switch; up to a second attempt (backoff_s times the attempt).
+        drive_until(8.0 + 12.0)
+        assert x_rear() > goal, (x_rear(), stamp() - t0)
         assert ctrl.poll() is None and plant.poll() is None
-        return x_rear()
     finally:
         h.close()
         interrupt(ctrl, 15)
         plant.terminate()
         plant.wait(timeout=15)
-
-
-@pytest.mark.skip(reason="unreliable over DDS: climb crossed the 0.12 m step in 3 of 8 runs on 2026-12-21 "
-                  "(in the others it ended backing off, x_rear 0.05-0.64 m); the offline climb map is the check")
-def test_climb_mode_crosses_a_step_that_speed_mode_stalls_on():
-    """0.12 m step, mu 0.6: offline, speed and open stall with the rear wheel at the face and climb
-    crosses after backing off for a run-up (docs/control.md); the same over DDS."""
-    face_x = 0.798
-    goal = face_x + 0.1 + 0.02  # the rear wheel's centre past the face by a wheel radius: crossed
-    x_speed = _drive_over_step("speed", 14.0, goal)
-    assert x_speed < face_x - 0.09, x_speed  # the rear wheel stays at the face (its centre a radius before it)
-    # Each attempt backs off longer (backoff_s times the attempt): a first attempt that the command
-    # timing over DDS leaves short needs a second, longer one.
-    x_climb = _drive_over_step("climb", 40.0, goal)
-    assert x_climb > goal, x_climb
