@@ -201,7 +201,7 @@ def test_sigterm_is_a_clean_exit():
         assert (diag[-1].level, diag[-1].message) == (DiagnosticStatus.OK, "idle: no wheel_voltages yet, motors at 0 V")
     finally:
         h.close()
-    proc.terminate()
+        proc.terminate()
     out, _ = proc.communicate(timeout=15)
     assert proc.returncode == 0, out
     assert "Traceback" not in out
