@@ -1,5 +1,6 @@
 """The spatial rover on terrain with vertical faces: the wheel's section contact against closed forms,
-C = Python bit for bit, and the planar rover at half the mass on the step and ditch scenarios."""
+C = Python bit for bit, the power balance, and the planar rover at half the mass on the step and ditch
+scenarios."""
 
 from __future__ import annotations
 
@@ -15,7 +16,10 @@ from rocker_bogie_sim.physics.spatial.params3d import load_params3d
 from rocker_bogie_sim.physics.spatial.plant3d import build_model3d
 from rocker_bogie_sim.physics.spatial.run3d import inputs3d, run_spatial, start_state3d
 from rocker_bogie_sim.physics.spatial.section25d import has_edges, section_contact_function
+from rocker_bogie_sim.physics.spatial.steering import corner_steering, yaw_rate_for_radius
 from rocker_bogie_sim.physics.spatial.terrain25d import parse_terrain25d
+
+from .energy import power_residual
 
 P3 = load_params3d()
 R = P3.planar.wheel_radius_m
@@ -154,3 +158,26 @@ def test_ditch_reduces_to_the_planar_rover_and_stalls_alike(step_model):
     model = build_model3d(P3, parse_terrain25d(sc.terrain.spec))
     out = _compare(model, "ditch", 8.0)
     assert out["stall"] is not None  # the planar rover stalls in this ditch (thesis 6.5): so does the spatial
+
+
+@pytest.mark.parametrize(("spec", "alpha_deg"), [("step:height=0.1,start=0.962", 90.0),
+                                                 ("slope:angle=30,start=0.888", 30.0)])
+def test_power_balance_on_the_section_contact(spec, alpha_deg):
+    # The front wheels drive into the step's face (the resultant normal force horizontal) or over the
+    # slope's foot (the concave kink: two slots, then the slope's normal): supplied = dissipated + stored.
+    model = build_model3d(P3, parse_terrain25d(spec))
+    watch = ("alphaN_AL", "alphaN_AR")
+    residual, supplied, peak = power_residual(model, 0.8, 9.5, x_rear_m=0.15, watch=watch)
+    assert supplied > 5.0
+    assert residual < 1e-4 * supplied
+    for name in watch:
+        assert peak[name] == pytest.approx(math.radians(alpha_deg), abs=math.radians(1.0))
+
+
+@pytest.mark.xfail(strict=True, reason="known: a wheel turned against a face or a tilted section (the contact in "
+                   "the wheel's plane, docs/spatial.md) is not energy-consistent: 1e-2 of the supply here")
+def test_power_balance_turning_into_a_face():
+    model = build_model3d(P3, parse_terrain25d("step:height=0.1,start=0.962"))
+    steer = corner_steering(P3, 0.16, yaw_rate_for_radius(0.16, 1.5)).steer_rad
+    residual, supplied, _ = power_residual(model, 0.8, 9.5, steer, x_rear_m=0.15)
+    assert residual < 1e-4 * supplied

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from rocker_bogie_sim.physics.simulate import run_offline
 from rocker_bogie_sim.physics.spatial.kinematics3d import WHEELS3D
@@ -16,6 +15,8 @@ from rocker_bogie_sim.physics.spatial.run3d import inputs3d, run_spatial, start_
 from rocker_bogie_sim.physics.spatial.steering import corner_steering, yaw_rate_for_radius
 from rocker_bogie_sim.physics.spatial.terrain25d import parse_terrain25d
 from rocker_bogie_sim.physics.terrain import flat, parse_terrain
+
+from .energy import power_residual
 
 P3 = load_params3d()
 V = 9.5
@@ -105,28 +106,10 @@ def test_quaternion_stays_a_unit_quaternion(flat_model):
 
 
 def _power_residual(model, duration_s: float) -> tuple[float, float]:
-    """(|supplied - dissipated - stored change|, supplied) over a turn of radius 1.5 m, with the supplied
-    and dissipated power integrated as two extra states (the weight's work is part of the supply)."""
+    """(residual, supplied) of the power balance over a turn of radius 1.5 m (:func:`.energy.power_residual`)."""
     cmd = corner_steering(P3, 0.16, yaw_rate_for_radius(0.16, 1.5))
-    c = model.compiled
-    n = len(c.states)
-    u = inputs3d(V, cmd.steer_rad)
-    i_s, i_d, i_e = (c.probes.index(k) for k in ("P_source", "P_dissipated", "E_stored"))
-    dx, pr = np.empty(n), np.empty(len(c.probes))
-
-    def f(t: float, y: np.ndarray) -> np.ndarray:
-        model.rhs(t, np.ascontiguousarray(y[:n]), u, dx, pr)
-        return np.concatenate([dx, [pr[i_s], pr[i_d]]])
-
-    x0 = start_state3d(model, 0.0)
-    sol = solve_ivp(f, (0.0, duration_s), np.concatenate([x0, [0.0, 0.0]]), method="LSODA", rtol=1e-8, atol=1e-10)
-    assert sol.success
-    model.rhs(0.0, np.ascontiguousarray(x0), u, dx, pr)
-    e0 = pr[i_e]
-    model.rhs(duration_s, np.ascontiguousarray(sol.y[:n, -1]), u, dx, pr)
-    e1 = pr[i_e]
-    supplied, dissipated = sol.y[n, -1], sol.y[n + 1, -1]
-    return abs(supplied - dissipated - (e1 - e0)), supplied
+    residual, supplied, _ = power_residual(model, duration_s, V, cmd.steer_rad)
+    return residual, supplied
 
 
 def test_power_balance_while_turning_on_flat_ground(flat_model):
