@@ -11,8 +11,9 @@ line of the generated source names the element that wrote it, so each term of th
 can be traced to its junction, modulus or element (``CompiledModel.source``).
 
 Expressions use a small common subset: numbers, names, + - * /, and the functions sqrt, sin,
-cos, tanh, exp, atan2, fabs, fmax, fmin. A signal may also be a call of an external function
-that returns several values (the terrain contact).
+cos, tanh, exp, atan2, fabs, fmax, fmin, and ``when(c, a)``: a where c > 0, else 0.0 (the C engine
+evaluates a only then, ``c/rbs.h``; Python evaluates it always, with the same value). A signal may
+also be a call of an external function that returns several values (the terrain contact).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import numpy as np
 from .core import Bond, BondGraph, CausalityError
 
 _NAME = re.compile(r"(?<![0-9.])\b[A-Za-z_][A-Za-z_0-9]*")  # not the e of 1e-4
-FUNCTIONS = {"sqrt", "sin", "cos", "tanh", "exp", "atan2", "fabs", "fmax", "fmin"}
+FUNCTIONS = {"sqrt", "sin", "cos", "tanh", "exp", "atan2", "fabs", "fmax", "fmin", "when"}
 
 
 @dataclass(frozen=True)
@@ -100,6 +101,11 @@ class CompiledModel:
         pr = np.empty(len(self.probes))
         self.rhs(t, x, u, dx, pr)
         return dict(zip(self.probes, pr.tolist(), strict=True))
+
+
+def _when(c: float, a: float) -> float:
+    """``when(c, a)`` of the generated Python: a where c > 0, else 0.0 (as the C macro in ``c/rbs.h``)."""
+    return a if c > 0.0 else 0.0
 
 
 def _value(v: float | str | None) -> str:
@@ -282,7 +288,8 @@ def generate(g: BondGraph, spec: ModelSpec) -> CompiledModel:
     source = _python_source(ordered, states, list(spec.inputs), spec.parameters, len(probe_exprs),
                             list(dict.fromkeys(externals)))
     namespace: dict[str, Any] = {"sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tanh": math.tanh,
-                                 "exp": math.exp, "atan2": math.atan2, "fabs": abs, "fmax": max, "fmin": min}
+                                 "exp": math.exp, "atan2": math.atan2, "fabs": abs, "fmax": max, "fmin": min,
+                                 "when": _when}
     exec(compile(source, "<bond-graph>", "exec"), namespace)
     make_rhs = namespace["make_rhs"]
     values = {k: float(v) for k, v in spec.parameters.items()}

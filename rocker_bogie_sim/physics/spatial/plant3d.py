@@ -267,10 +267,22 @@ def build_graph3d(params: Rover3DParams, slots: tuple[str, ...] = SMOOTH_SLOTS) 
             g.bond(f"1_n{c}", f"R_ground{c}", name=f"gR{c}")
             mu, v_eps = gr.friction_coefficient, gr.slip_velocity_m_s
             for d in ("l", "t"):
-                g.add(f"R_tr{d}{c}", "R", law=f"{_r(mu)} * N_{c} * tanh(S_{c} / {_r(v_eps)}) * f / S_{c}",
+                g.add(f"R_tr{d}{c}", "R",
+                      law=_guarded(c, slots, f"{_r(mu)} * N_{c} * tanh(S_{c} / {_r(v_eps)}) * f / S_{c}"),
                       doc="2D regularised Coulomb friction on the slip vector", group=cg)
                 g.bond(f"1_{d}{c}", f"R_tr{d}{c}", name=f"tr{d}{c}")
     return g
+
+
+def _guarded(contact: str, slots: tuple[str, ...], expr: str) -> str:
+    """``expr`` of a contact, computed only while the contact penetrates when it is a wheel's second
+    slot (:data:`FACE_SLOTS`: mostly without contact; without penetration its normal force, its
+    friction and so every term its Jacobian multiplies are zero, so its Jacobian and frame are not
+    needed): ``when(pen, expr)``, 0.0 otherwise. The first slot's are always computed (its slip
+    velocity is an output)."""
+    if len(slots) > 1 and contact.endswith(slots[1:]):
+        return f"when(pen_{contact}, {expr})"
+    return expr
 
 
 def _n_total(wheel: str, slots: tuple[str, ...]) -> str:
@@ -301,6 +313,16 @@ def _signals(params: Rover3DParams, slots: tuple[str, ...] = ("",)) -> list[Assi
 
     def a(name: str, expr: str, origin: str) -> None:
         out.append(Assign((name,), expr, origin))
+
+    def ag(contact: str) -> Callable[[str, str, str], None]:
+        """``a`` for the contact's Jacobian and frame (:func:`_guarded`)."""
+        def assign(name: str, expr: str, origin: str) -> None:
+            a(name, _guarded(contact, slots, expr), origin)
+        return assign
+
+    def set_vec_g(contact: str, name: str, e: tuple[str, ...], origin: str) -> None:
+        for axis, expr in zip(AXES, e, strict=True):
+            ag(contact)(f"{name}_{axis}", expr, origin)
 
     a("qsq", "q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3", "quaternion")
     a("qinv", "1.0 / sqrt(qsq)", "quaternion")
@@ -403,9 +425,10 @@ def _signals(params: Rover3DParams, slots: tuple[str, ...] = ("",)) -> list[Assi
                 a(f"pen_{c}", f"fmax({_r(r)} - dsec_{c}, 0.0)", f"penetration of {c}")
                 set_vec(f"cp_{c}", tuple(f"c_{w}_{ax} - {_r(r)} * {n[i]}" for i, ax in enumerate(AXES)),
                         f"contact point of {c} (world)")
-                set_vec(f"lr_{c}", (f"({aw[1]} * {n[2]} - {aw[2]} * {n[1]})", f"({aw[2]} * {n[0]} - {aw[0]} * {n[2]})",
-                                    f"({aw[0]} * {n[1]} - {aw[1]} * {n[0]})"), f"contact frame of {c}")
-                _contact_frame(a, set_vec, vec, dot, c)
+                set_vec_g(c, f"lr_{c}", (f"({aw[1]} * {n[2]} - {aw[2]} * {n[1]})",
+                                         f"({aw[2]} * {n[0]} - {aw[0]} * {n[2]})",
+                                         f"({aw[0]} * {n[1]} - {aw[1]} * {n[0]})"), f"contact frame of {c}")
+                _contact_frame(a, ag(c), vec, dot, c)
         else:
             # The lowest rim point under the terrain's normal: a fixed point, iterated from the normal
             # under the centre; height and normal at the last point.
@@ -429,40 +452,41 @@ def _signals(params: Rover3DParams, slots: tuple[str, ...] = ("",)) -> list[Assi
             a(f"hn_{w}", dot(vec(f"hw_{w}"), n), f"contact frame of {w}")
             set_vec(f"lr_{w}", tuple(f"hw_{w}_{ax} - hn_{w} * n{ax}_{w}" for ax in AXES),
                     f"contact frame of {w}")
-            _contact_frame(a, set_vec, vec, dot, w)
+            _contact_frame(a, a, vec, dot, w)
         K = vec(f"K{s}")
         D = vec(f"D{s}")
         on_bogie = w[0] in ("A", "B")
         for slot in slots:
             c = w + slot
+            a_c = ag(c)
             # Body-frame vectors: the contact point from G, from the wheel centre.
             rel = tuple(f"cp_{c}_{ax} - {g_}" for ax, g_ in zip(AXES, ("x_G", "y_G", "z_G"), strict=True))
-            set_vec(f"pb_{c}", to_body(rel), f"contact point of {c} from G (body frame)")
+            set_vec_g(c, f"pb_{c}", to_body(rel), f"contact point of {c} from G (body frame)")
             pb = vec(f"pb_{c}")
-            set_vec(f"pc_{c}", tuple(f"pb_{c}_{ax} - {w}_{ax}" for ax in AXES),
-                    f"contact from the centre of {c} (body)")
+            set_vec_g(c, f"pc_{c}", tuple(f"pb_{c}_{ax} - {w}_{ax}" for ax in AXES),
+                      f"contact from the centre of {c} (body)")
             pc = vec(f"pc_{c}")
             for d in ("n", "l", "t"):
                 dw3 = tuple(f"n{ax}_{c}" for ax in AXES) if d == "n" else tuple(f"{d}_{c}_{ax}" for ax in AXES)
                 for ax, comp in zip(AXES, dw3, strict=True):
-                    a(f"J{d}_{c}_V{ax}", comp, f"Jacobian of {c} along {d}")
-                set_vec(f"db{d}_{c}", to_body(dw3), f"direction {d} of {c} (body frame)")
+                    a_c(f"J{d}_{c}_V{ax}", comp, f"Jacobian of {c} along {d}")
+                set_vec_g(c, f"db{d}_{c}", to_body(dw3), f"direction {d} of {c} (body frame)")
                 db = vec(f"db{d}_{c}")
-                a(f"J{d}_{c}_wx", cross_dot(db, ("1.0", "0.0", "0.0"), pb), f"Jacobian of {c} along {d}")
-                a(f"J{d}_{c}_wz", cross_dot(db, ("0.0", "0.0", "1.0"), pb), f"Jacobian of {c} along {d}")
+                a_c(f"J{d}_{c}_wx", cross_dot(db, ("1.0", "0.0", "0.0"), pb), f"Jacobian of {c} along {d}")
+                a_c(f"J{d}_{c}_wz", cross_dot(db, ("0.0", "0.0", "1.0"), pb), f"Jacobian of {c} along {d}")
                 if on_bogie:
-                    a(f"J{d}_{c}_wy", cross_dot(db, ey, K), f"Jacobian of {c} along {d}")
+                    a_c(f"J{d}_{c}_wy", cross_dot(db, ey, K), f"Jacobian of {c} along {d}")
                     kd = tuple(f"({K[i]} - {D[i]})" for i in range(3))
-                    a(f"J{d}_{c}_d", f"{_r(-sg)} * {cross_dot(db, ey, kd)}", f"Jacobian of {c} along {d}")
+                    a_c(f"J{d}_{c}_d", f"{_r(-sg)} * {cross_dot(db, ey, kd)}", f"Jacobian of {c} along {d}")
                     pk = tuple(f"({pb[i]} - {K[i]})" for i in range(3))
-                    a(f"J{d}_{c}_psi{s}", f"-{cross_dot(db, ey, pk)}", f"Jacobian of {c} along {d}")
+                    a_c(f"J{d}_{c}_psi{s}", f"-{cross_dot(db, ey, pk)}", f"Jacobian of {c} along {d}")
                 else:
-                    a(f"J{d}_{c}_wy", cross_dot(db, ey, pb), f"Jacobian of {c} along {d}")
+                    a_c(f"J{d}_{c}_wy", cross_dot(db, ey, pb), f"Jacobian of {c} along {d}")
                     pd = tuple(f"({pb[i]} - {D[i]})" for i in range(3))
-                    a(f"J{d}_{c}_d", f"{_r(-sg)} * {cross_dot(db, ey, pd)}", f"Jacobian of {c} along {d}")
+                    a_c(f"J{d}_{c}_d", f"{_r(-sg)} * {cross_dot(db, ey, pd)}", f"Jacobian of {c} along {d}")
                 if w in CORNERS:
-                    a(f"J{d}_{c}_s{w}", cross_dot(db, vec(f"kb_{w}"), pc), f"Jacobian of {c} along {d}")
-                a(f"J{d}_{c}_r{w}", cross_dot(db, vec(f"ab_{w}"), pc), f"Jacobian of {c} along {d}")
+                    a_c(f"J{d}_{c}_s{w}", cross_dot(db, vec(f"kb_{w}"), pc), f"Jacobian of {c} along {d}")
+                a_c(f"J{d}_{c}_r{w}", cross_dot(db, vec(f"ab_{w}"), pc), f"Jacobian of {c} along {d}")
         ab = vec(f"ab_{w}")
         a(f"wa_{w}_wx", ab[0], f"link rate about the axle of {w}")
         a(f"wa_{w}_wz", ab[2], f"link rate about the axle of {w}")
@@ -474,16 +498,19 @@ def _signals(params: Rover3DParams, slots: tuple[str, ...] = ("",)) -> list[Assi
     return out
 
 
-def _contact_frame(a: Callable[[str, str, str], None], set_vec: Callable[..., None],
+def _contact_frame(a: Callable[[str, str, str], None], ag: Callable[[str, str, str], None],
                    vec: Callable[[str], tuple[str, ...]], dot: Callable[..., str], c: str) -> None:
-    """Normal force, the unit rolling direction l (from ``lr_{c}``), t = n x l and the slip speed of contact ``c``."""
+    """Normal force, the unit rolling direction l (from ``lr_{c}``), t = n x l and the slip speed of contact ``c``
+    (``ag`` assigns the frame, :func:`_guarded`)."""
     a(f"N_{c}", f"-(e_gC{c} + e_gR{c})", f"normal force at {c}")
-    a(f"li_{c}", f"1.0 / sqrt({dot(vec(f'lr_{c}'), vec(f'lr_{c}'))})", f"contact frame of {c}")
-    set_vec(f"l_{c}", tuple(f"lr_{c}_{ax} * li_{c}" for ax in AXES), f"rolling direction in the tangent plane at {c}")
+    ag(f"li_{c}", f"1.0 / sqrt({dot(vec(f'lr_{c}'), vec(f'lr_{c}'))})", f"contact frame of {c}")
+    for ax in AXES:
+        ag(f"l_{c}_{ax}", f"lr_{c}_{ax} * li_{c}", f"rolling direction in the tangent plane at {c}")
     n = (f"nx_{c}", f"ny_{c}", f"nz_{c}")
     lv = vec(f"l_{c}")
-    set_vec(f"t_{c}", (f"({n[1]} * {lv[2]} - {n[2]} * {lv[1]})", f"({n[2]} * {lv[0]} - {n[0]} * {lv[2]})",
-                       f"({n[0]} * {lv[1]} - {n[1]} * {lv[0]})"), f"lateral direction at {c}")
+    for ax, expr in zip(AXES, (f"({n[1]} * {lv[2]} - {n[2]} * {lv[1]})", f"({n[2]} * {lv[0]} - {n[0]} * {lv[2]})",
+                               f"({n[0]} * {lv[1]} - {n[1]} * {lv[0]})"), strict=True):
+        ag(f"t_{c}_{ax}", expr, f"lateral direction at {c}")
     a(f"S_{c}", f"sqrt(f_trl{c} * f_trl{c} + f_trt{c} * f_trt{c} + 1e-24)", f"slip speed at {c}")
 
 

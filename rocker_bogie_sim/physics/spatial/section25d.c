@@ -195,11 +195,14 @@ static void rb25_sec_pass(const double* T, double cx, double cy, double cz, doub
     }
     /* The planar model's two slots (terrain_contact.c) at P = (0, cz). */
     double px = 0.0, py = cz;
-    double best = 1e300, bqx = 0.0, bqy = 0.0, qx, qy, d2;
-    int bi = 0, bend = 0, end;
+    double best = 1e300, bqx = 0.0, bqy = 0.0;
+    double Q[3 * (2 * RB25_SEC_MAX + 2)];  /* each segment's closest point and squared distance */
+    int QE[2 * RB25_SEC_MAX + 2];
+    int bi = 0, bend = 0;
     for (int i = 0; i < nS; ++i) {
-        rb25_sec_closest(S + 7 * i, px, py, &qx, &qy, &d2, &end);
-        if (d2 < best) { best = d2; bqx = qx; bqy = qy; bi = i; bend = end; }
+        double* q = Q + 3 * i;
+        rb25_sec_closest(S + 7 * i, px, py, q, q + 1, q + 2, QE + i);
+        if (q[2] < best) { best = q[2]; bqx = q[0]; bqy = q[1]; bi = i; bend = QE[i]; }
     }
     double o1[3], o2[3];
     rb25_sec_one(S, nS, px, py, S + 7 * bi, bqx, bqy, best, bend, o1);
@@ -207,7 +210,8 @@ static void rb25_sec_pass(const double* T, double cx, double cy, double cz, doub
     int ci = -1, cend = 0;
     double sgn = o1[0] >= 0.0 ? 1.0 : -1.0;
     for (int i = 0; i < nS; ++i) {
-        rb25_sec_closest(S + 7 * i, px, py, &qx, &qy, &d2, &end);
+        double qx = Q[3 * i], qy = Q[3 * i + 1], d2 = Q[3 * i + 2];
+        int end = QE[i];
         if (d2 >= second || d2 > 1.0) continue;
         double dist = sqrt(d2);
         if (dist <= 1e-12) continue;

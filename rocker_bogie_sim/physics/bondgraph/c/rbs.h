@@ -22,6 +22,9 @@
 #include <math.h>
 #include <string.h>
 
+/* The expressions' when(c, a): a where c > 0, else 0.0; a is evaluated only then (codegen.FUNCTIONS). */
+#define when(c, a) ((c) > 0.0 ? (a) : 0.0)
+
 /* f(t, x, u) into dx, and the probes when probes is not NULL. */
 void rbs_rhs(double t, const double* x, const double* u, double* dx, double* probes, const double* P,
              const double* T, int nT);
