@@ -12,7 +12,7 @@ can be traced to its junction, modulus or element (``CompiledModel.source``).
 
 Expressions use a small common subset: numbers, names, + - * /, and the functions sqrt, sin,
 cos, tanh, exp, atan2, fabs, fmax, fmin, and ``when(c, a)``: a where c > 0, else 0.0 (the C engine
-evaluates a only then, ``c/rbs.h``; Python evaluates it always, with the same value). A signal may
+and the generated Python evaluate a only then: ``c/rbs.h``, :func:`_py_expr`). A signal may
 also be a call of an external function that returns several values (the terrain contact).
 """
 
@@ -103,9 +103,30 @@ class CompiledModel:
         return dict(zip(self.probes, pr.tolist(), strict=True))
 
 
-def _when(c: float, a: float) -> float:
-    """``when(c, a)`` of the generated Python: a where c > 0, else 0.0 (as the C macro in ``c/rbs.h``)."""
-    return a if c > 0.0 else 0.0
+def _py_expr(expr: str) -> str:
+    """An expression as Python: ``when(c, a)`` becomes ``((a) if (c) > 0.0 else 0.0)``, which evaluates a
+    only where c > 0, as the C macro (``c/rbs.h``) does (a may divide by a zero that c rules out)."""
+    k = expr.find("when(")
+    while k >= 0:
+        if k > 0 and (expr[k - 1].isalnum() or expr[k - 1] == "_"):
+            k = expr.find("when(", k + 1)
+            continue
+        depth, comma, i = 0, -1, k + 5
+        while True:
+            ch = expr[i]
+            if ch == "(":
+                depth += 1
+            elif ch == ")":
+                if depth == 0:
+                    break
+                depth -= 1
+            elif ch == "," and depth == 0 and comma < 0:
+                comma = i
+            i += 1
+        cond, arg = _py_expr(expr[k + 5:comma].strip()), _py_expr(expr[comma + 1:i].strip())
+        expr = f"{expr[:k]}(({arg}) if ({cond}) > 0.0 else 0.0){expr[i + 1:]}"
+        k = expr.find("when(", k + 1)
+    return expr
 
 
 def _value(v: float | str | None) -> str:
@@ -288,8 +309,7 @@ def generate(g: BondGraph, spec: ModelSpec) -> CompiledModel:
     source = _python_source(ordered, states, list(spec.inputs), spec.parameters, len(probe_exprs),
                             list(dict.fromkeys(externals)))
     namespace: dict[str, Any] = {"sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tanh": math.tanh,
-                                 "exp": math.exp, "atan2": math.atan2, "fabs": abs, "fmax": max, "fmin": min,
-                                 "when": _when}
+                                 "exp": math.exp, "atan2": math.atan2, "fabs": abs, "fmax": max, "fmin": min}
     exec(compile(source, "<bond-graph>", "exec"), namespace)
     make_rhs = namespace["make_rhs"]
     values = {k: float(v) for k, v in spec.parameters.items()}
@@ -319,15 +339,15 @@ def _python_source(ordered: list[Assign], states: list[str], inputs: list[str], 
     probe_lines = []
     for a in ordered:
         if a.targets[0].startswith("__pr_"):
-            probe_lines.append(f"            probes[{a.targets[0][5:]}] = {a.expr}  # {a.origin}")
+            probe_lines.append(f"            probes[{a.targets[0][5:]}] = {_py_expr(a.expr)}  # {a.origin}")
             continue
         if a.targets[0].startswith("__dx_"):
-            lines.append(f"        dx[{a.targets[0][5:]}] = {a.expr}  # {a.origin}")
+            lines.append(f"        dx[{a.targets[0][5:]}] = {_py_expr(a.expr)}  # {a.origin}")
             continue
         if a.call is not None:
             lines.append(f"        {', '.join(a.targets)} = {a.call[0]}({', '.join(a.call[1])})  # {a.origin}")
         else:
-            lines.append(f"        {a.targets[0]} = {a.expr}  # {a.origin}")
+            lines.append(f"        {a.targets[0]} = {_py_expr(a.expr)}  # {a.origin}")
     if n_probes:
         lines.append("        if probes is not None:")
         lines.extend(probe_lines)
