@@ -9,7 +9,7 @@ S=${BENCH_S:-60}
 echo "== offline integrator =="; .venv/bin/rocker-bogie bench --repeat 5
 echo "== statics =="; "$PY" scripts/bench_statics.py
 echo "== 2.5D terrain query =="; "$PY" scripts/bench_terrain25d.py
-echo "== spatial plant =="; "$PY" scripts/bench_spatial.py
+echo "== spatial plant =="; "$PY" scripts/bench_spatial.py; "$PY" scripts/bench_rhs3d.py
 echo "== whole runs and sweeps =="; "$PY" scripts/bench_sweep.py
 echo "== plant node, ${S} s =="; scripts/netns.sh "$PY" scripts/bench_plant.py --seconds "$S"
 echo "== recorder, ${S} s =="; scripts/netns.sh "$PY" scripts/bench_recorder.py --duration-s "$S"
