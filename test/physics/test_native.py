@@ -9,7 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from rocker_bogie_sim.physics.bondgraph.native import compiler
+from rocker_bogie_sim.physics.bondgraph import BondGraph
+from rocker_bogie_sim.physics.bondgraph.codegen import ModelSpec, generate
+from rocker_bogie_sim.physics.bondgraph.native import build_native, c_source, compiler
 from rocker_bogie_sim.physics.params import load_params
 from rocker_bogie_sim.physics.rover_model import build_model
 from rocker_bogie_sim.physics.simulate import Stepper, start_state
@@ -132,3 +134,24 @@ def test_one_compiled_library_serves_every_parameter_value():
     a.rhs(0.0, x, np.zeros(6), da, None)
     b.rhs(0.0, x, np.zeros(6), db, None)
     assert not np.array_equal(da, db)
+
+
+def test_when_is_evaluated_only_where_its_condition_holds_in_c_and_in_python():
+    # A one-sided damper whose law divides by the velocity: when(f, c f^2 / f) is c f for f > 0 and
+    # 0 otherwise, also at f = 0 where the division would fail (Python) or give NaN (C).
+    g = BondGraph()
+    g.add("1v", "1")
+    g.add("m", "I", inertia=2.0)
+    g.add("d", "R", law="when(f, 0.3 * f * f / f)")
+    g.bond("1v", "m")
+    g.bond("1v", "d")
+    model = generate(g, ModelSpec())
+    lib = build_native(c_source(model.equations, model.states, model.inputs, model.parameters, ""), np.zeros(7))
+    assert lib is not None
+    u = np.zeros(0)
+    for p in (1.0, 0.0, -1.0):  # momentum 2 v: v = 0.5, 0, -0.5
+        x = np.array([p])
+        dx_c, dx_p = np.empty(1), np.empty(1)
+        lib.rhs(0.0, x, u, dx_c, None)
+        model.rhs(0.0, x, u, dx_p, None)
+        assert dx_c[0] == dx_p[0] == (-0.3 * 0.5 if p > 0 else 0.0)
