@@ -47,7 +47,9 @@ On terrain with vertical faces or kinks (:func:`.section25d.has_edges`: steps, d
 oblique steps) the height field's contact does not see a wall: there each wheel has two contact
 slots (``FACE_SLOTS``: the tags ``{w}`` and ``{w}2``) on the terrain's section in its plane
 (:mod:`.section25d`, the planar model's contact on that polyline); the contact point is the rim
-point c - r n and the rolling direction a x n. Smooth terrain keeps the one contact above.
+point c - r n and the rolling direction a x n. A second slot's Jacobian, frame and friction are computed
+only while it penetrates (``when(pen, ...)``, :func:`_guarded`): without contact its forces are zero.
+Smooth terrain keeps the one contact above.
 
 Left out (documented): the links' and wheels' inertia about other axes than their own, the
 wheel spins' gyroscopic coupling, the steering servo's reaction on its link; the rotation of
