@@ -182,11 +182,14 @@ def start_emulator(protocol: str, terrain_spec: str) -> subprocess.Popen[str] | 
     return proc
 
 
-def start_recorder(bag: Path, terrain_spec: str) -> subprocess.Popen[str]:
-    """The recorder as its own process; returns once it has subscribed (it prints a line then)."""
+def start_recorder(bag: Path, terrain_spec: str, scenario: str = "demo",
+                   topics: list[str] | None = None) -> subprocess.Popen[str]:
+    """The recorder as its own process (``topics``: its default topics if None); returns once it has
+    subscribed (it prints a line then)."""
     bag.parent.mkdir(parents=True, exist_ok=True)
     proc = subprocess.Popen([sys.executable, "-m", "rocker_bogie_sim.ros.recorder_node", "-o", str(bag), "--meta",
-                             "scenario=demo", f"terrain={terrain_spec}", "--ros-args", "--log-level", "warn"],
+                             f"scenario={scenario}", f"terrain={terrain_spec}",
+                             *(["--topics", *topics] if topics else []), "--ros-args", "--log-level", "warn"],
                             stdout=subprocess.PIPE, text=True)
     assert proc.stdout is not None
     line = proc.stdout.readline()

@@ -2,7 +2,8 @@
 # The main job: the live plant demo (plant + controller + a scripted drive at 0.16 m/s over a
 # slope and a step, DURATION seconds, default 30), recorded by the recorder to runs/<date-time>/bag
 # and analysed into runs/<date-time>/analysis (RECORD=0: no recording), a 20 s drive of the spatial rover
-# with corner steering over a rock (scripts/demo3d.py, out/demo3d), then the statics report on
+# with corner steering over a rock on rough ground (scripts/demo3d.py), recorded to runs/<date-time>-3d/bag with
+# its track plot and GIF made from that bag into out/demo3d, then the statics report on
 # flat ground and the thesis' four runs with the bond-graph plant (results and plots in out/; the
 # offline runs also as bags in out/<scenario>/bag, analysed like the live one). BACKEND=vesc or
 # BACKEND=odrive runs the live demo over CAN: the plant node drives the CAN emulator's controllers.
@@ -18,9 +19,10 @@ else
   echo "(skipped: DDS must run in a loopback-only network namespace, which needs root and unshare --net)"
 fi
 echo
-echo "== spatial live demo: corner steering over a rock, 20 s (out/demo3d/track.png) =="
+echo "== spatial live demo: corner steering over a rock on rough ground, 20 s, recorded (plots from the bag: out/demo3d/) =="
 if [ "$(id -u)" = 0 ] && unshare --net true 2>/dev/null; then
-  scripts/netns.sh .venv/bin/python scripts/demo3d.py --out out/demo3d
+  scripts/netns.sh .venv/bin/python scripts/demo3d.py --out out/demo3d \
+    $([ "${RECORD:-1}" = 0 ] && echo --no-record || echo --record "runs/$(date +%Y%m%d-%H%M%S)-3d")
 else
   echo "(skipped: DDS must run in a loopback-only network namespace, which needs root and unshare --net)"
 fi

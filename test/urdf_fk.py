@@ -83,7 +83,8 @@ def bag_wheel_errors(topics: dict[str, list[tuple[int, Any]]], wheel_centres: An
     """For every ``every``-th joint_states of a bag read by the independent reader: the distance (m)
     between each wheel centre of the recorded URDF's forward kinematics, rooted at the recorded
     odom -> base_link transform, and the same centre from ``wheel_centres(odom, joint_states)`` (the
-    plant's own kinematics, a dict wheel link -> (x, z)); and between the forward kinematics and the
+    plant's own kinematics, a dict wheel link -> (x, z) for the planar rover, (x, y, z) for the
+    spatial one); and between the forward kinematics and the
     recorded link transforms composed from odom."""
     robot = parse(topics["/robot_description"][0][1]["data"])
     static = {t["child_frame_id"]: t for _, m in topics["/tf_static"] for t in m["transforms"]}
@@ -100,8 +101,11 @@ def bag_wheel_errors(topics: dict[str, list[tuple[int, Any]]], wheel_centres: An
             continue
         q = dict(zip(js["name"], js["position"], strict=True))
         poses = link_poses(robot, q, _pose(frames["base_link"]))
-        for link, (x, z) in wheel_centres(odom, q).items():
-            errors.append(float(np.hypot(poses[link][0, 3] - x, poses[link][2, 3] - z)))
+        for link, centre in wheel_centres(odom, q).items():
+            if len(centre) == 2:  # planar: (x, z)
+                errors.append(float(np.hypot(poses[link][0, 3] - centre[0], poses[link][2, 3] - centre[1])))
+            else:
+                errors.append(float(np.linalg.norm(poses[link][:3, 3] - np.asarray(centre))))
         chain = {**static, **frames}
         for link, pose in poses.items():
             composed, frame = np.eye(4), link

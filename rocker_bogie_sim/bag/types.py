@@ -30,6 +30,8 @@ PLANT_TOPICS: dict[str, str] = {
     "/robot_description": "std_msgs/msg/String",
     "/terrain_markers": "visualization_msgs/msg/MarkerArray",
     "/contact_markers": "visualization_msgs/msg/MarkerArray",
+    "/imu": "sensor_msgs/msg/Imu",
+    "/steering_angles": "rocker_bogie_msgs/msg/SteeringAngles",
 }
 """The project's topics (names as the plant publishes them in the root namespace) and their types."""
 LATCHED_TOPICS = frozenset({"/tf_static", "/robot_description", "/terrain_markers"})

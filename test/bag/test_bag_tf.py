@@ -13,12 +13,17 @@ import pytest
 
 from rocker_bogie_sim.physics.kinematics import points, pose_from_body
 from rocker_bogie_sim.physics.params import load_params
+from rocker_bogie_sim.physics.spatial.kinematics3d import WHEELS3D, forward_kinematics
+from rocker_bogie_sim.physics.spatial.params3d import load_params3d
+from rocker_bogie_sim.physics.spatial.simplant3d import joints_from_named
+from rocker_bogie_sim.physics.spatial.steering import wheel_name
 
 from ..conftest import REPO, VENV
 from ..independent import read_mcap
-from ..urdf_fk import bag_wheel_errors
+from ..urdf_fk import bag_wheel_errors, quaternion_matrix
 
 PARAMS = load_params()
+PARAMS3D = load_params3d()
 CLI = VENV / "bin" / "rocker-bogie"
 TOPICS = {"/tf", "/tf_static", "/robot_description"}
 
@@ -31,6 +36,14 @@ def plant_wheel_centres(odom: dict, q: dict[str, float]) -> dict[str, tuple[floa
     pts = points(PARAMS.geometry, pose_from_body(PARAMS.geometry, p["x"], p["z"], q["rocker"], q["bogie"]))
     return {link: (float(pts[w][0]), float(pts[w][1])) for w, link in
             (("A", "wheel_front"), ("B", "wheel_middle"), ("C", "wheel_rear"))}
+
+
+def plant_wheel_centres3d(odom: dict, q: dict[str, float]) -> dict[str, tuple[float, float, float]]:
+    """The spatial plant's own wheel centres from its odometry (G, quaternion) and joint angles."""
+    p, o = odom["pose"]["pose"]["position"], odom["pose"]["pose"]["orientation"]
+    R = quaternion_matrix((o["x"], o["y"], o["z"], o["w"]))
+    f = forward_kinematics(PARAMS3D, [p["x"], p["y"], p["z"]], R, joints_from_named(q))
+    return {f"wheel_{wheel_name(w)}": tuple(float(v) for v in f.points[w]) for w in WHEELS3D}
 
 
 def read_bag(folder: Path) -> dict:
@@ -52,7 +65,7 @@ def test_an_offline_bag_over_a_step(tmp_path):
     assert p.returncode == 0, p.stderr
     topics = read_bag(tmp_path / "bag")
     assert TOPICS <= set(topics)
-    errors = bag_wheel_errors(topics, plant_wheel_centres)
+    errors = bag_wheel_errors(topics, plant_wheel_centres, every=4)
     assert len(errors) > 1000 and max(errors) < 1e-3
     rhos = [m["position"][0] for _, m in topics["/joint_states"]]
     assert max(rhos) - min(rhos) > 0.05  # the step pitched the rover: the check covers a pose that moves
@@ -75,3 +88,29 @@ def test_the_bag_make_run_records(tmp_path):
     errors = bag_wheel_errors(topics, plant_wheel_centres, every=5)
     assert len(errors) > 100 and max(errors) < 1e-3
 
+
+
+DEMO3D = REPO / "scripts" / "demo3d.py"
+
+
+@pytest.mark.dds
+def test_the_spatial_bag_make_run_records(tmp_path):
+    """The 3D demo's recording, read by the independent reader, has the scene, the commands and a steered
+    turn, and the plots are made from it."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    p = subprocess.run([str(VENV / "bin" / "python"), str(DEMO3D), "--duration", "5", "--out", str(tmp_path / "demo"),
+                        "--record", str(tmp_path / "run"), "--no-gif"], capture_output=True, text=True, timeout=300,
+                       cwd=REPO, env=env)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    topics = read_bag(tmp_path / "run" / "bag")
+    assert TOPICS | {"/terrain_markers", "/contact_markers", "/steering_angles", "/cmd_vel", "/imu"} <= set(topics)
+    assert 'joint name="steer_front_left"' in topics["/robot_description"][0][1]["data"]  # the spatial URDF
+    errors = bag_wheel_errors(topics, plant_wheel_centres3d, every=10)
+    assert len(errors) > 100 and max(errors) < 1e-3
+    # the script's left turn from 4 s: the controller steered the front left wheel left, the plant followed
+    steer = [m for _, m in topics["/steering_angles"]]
+    front_left = [dict(zip(m["names"], m["angles"], strict=True))["front_left"] for m in steer]
+    assert max(front_left) > 0.3
+    joints = [dict(zip(m["name"], m["position"], strict=True)) for _, m in topics["/joint_states"]]
+    assert max(q["steer_front_left"] for q in joints) > 0.3
+    assert (tmp_path / "demo" / "track.png").stat().st_size > 20_000

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..motor import reflected_inertia_kg_m2, wheel_torque_nm
 from ..simulate import Stepper
-from .kinematics3d import WHEELS3D
+from .kinematics3d import WHEELS3D, Joints3D
 from .params3d import CORNERS, SIDE_SIGN, SIDES, Rover3DParams
 from .plant3d import build_model3d
 from .run3d import start_state3d
@@ -40,6 +40,14 @@ STEERED_NAMES = tuple(wheel_name(c) for c in CORNERS)
 """front_left, front_right, rear_left, rear_right."""
 JOINTS3D = (*(f"rocker_{SIDE_WORDS[s]}" for s in SIDES), *(f"bogie_{SIDE_WORDS[s]}" for s in SIDES),
             *(f"steer_{n}" for n in STEERED_NAMES), *(f"wheel_{n}" for n in WHEEL_NAMES3D))
+
+
+def joints_from_named(position_rad: dict[str, float]) -> Joints3D:
+    """The :class:`~.kinematics3d.Joints3D` of joint_states' named angles (:data:`JOINTS3D`; a missing
+    steering angle is 0; the differential is ``rocker_left``)."""
+    return Joints3D(delta=float(position_rad["rocker_left"]), beta_L=float(position_rad["bogie_left"]),
+                    beta_R=float(position_rad["bogie_right"]),
+                    steer={c: float(position_rad.get(f"steer_{wheel_name(c)}", 0.0)) for c in CORNERS})
 
 
 @dataclass
