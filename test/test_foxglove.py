@@ -1,5 +1,6 @@
-"""The Foxglove layout (config/foxglove/rover.json): its panels exist, and every topic and message path it
-shows is one the plant publishes, with fields its message types have (checked against the typestore)."""
+"""The Foxglove layouts (config/foxglove/rover.json, rover3d.json for the spatial rover): their panels exist,
+and every topic and message path they show is one the plant or controller publishes, with fields its message
+types have (checked against the typestore); the spatial one's indices are the six wheels' and the steering's."""
 
 from __future__ import annotations
 
@@ -7,11 +8,15 @@ import json
 import re
 from typing import Any
 
+import pytest
+
 from rocker_bogie_sim.bag.types import PLANT_TOPICS, default_typestore
+from rocker_bogie_sim.physics.spatial.simplant3d import JOINTS3D, STEERED_NAMES, WHEEL_NAMES3D
 
 from .conftest import REPO
 
 LAYOUT = REPO / "config" / "foxglove" / "rover.json"
+LAYOUT3D = REPO / "config" / "foxglove" / "rover3d.json"
 
 
 def _panels(node: Any) -> list[str]:
@@ -42,8 +47,9 @@ def _field_type(store: Any, msgtype: str, path: str) -> None:
             assert kind == Nodetype.BASE and rest[0] in ("float64", "float32"), f"{path}: not a number"
 
 
-def test_the_layout_shows_the_rover_from_the_plants_topics():
-    layout = json.loads(LAYOUT.read_text())
+@pytest.mark.parametrize("path", [LAYOUT, LAYOUT3D], ids=["planar", "spatial"])
+def test_the_layout_shows_the_rover_from_the_plants_topics(path):
+    layout = json.loads(path.read_text())
     config = layout["configById"]
     assert sorted(_panels(layout["layout"])) == sorted(config)
     three_d = config["3D!rover"]
@@ -61,5 +67,35 @@ def test_the_layout_shows_the_rover_from_the_plants_topics():
             assert topic in PLANT_TOPICS, topic
             _field_type(store, PLANT_TOPICS[topic], field)
             plotted.add(topic)
-    assert plotted == {"/odom", "/contact_forces", "/motor_states"}  # speed, forces, motor currents
+    extra = {"/joint_states", "/steering_angles"} if path == LAYOUT3D else set()
+    assert plotted == {"/odom", "/contact_forces", "/motor_states"} | extra  # speed, forces, motor currents (steering)
     assert config["DiagnosticSummary!plant"]["topicToRender"] == "/diagnostics"
+
+
+def _indexed(config: dict[str, Any], prefix: str) -> list[tuple[int, str]]:
+    """(index, label) of every plotted path that starts with ``prefix`` and an index."""
+    out = []
+    for panel_id, panel in config.items():
+        if panel_id.startswith("Plot!"):
+            for p in panel["paths"]:
+                m = re.match(re.escape(prefix) + r"\[(\d+)\]", p["value"])
+                if m:
+                    out.append((int(m.group(1)), p["label"]))
+    return out
+
+
+def test_the_spatial_layout_plots_six_wheels_and_the_four_steering_angles_by_their_names():
+    config = json.loads(LAYOUT3D.read_text())["configById"]
+    for prefix in ("/contact_forces.wheels", "/motor_states.current"):
+        items = _indexed(config, prefix)
+        assert sorted(k for k, _ in items) == list(range(len(WHEEL_NAMES3D)))
+        assert all(WHEEL_NAMES3D[k] in label for k, label in items), items
+    commanded = _indexed(config, "/steering_angles.angles")
+    assert sorted(k for k, _ in commanded) == list(range(len(STEERED_NAMES)))
+    assert all(STEERED_NAMES[k] in label for k, label in commanded)
+    measured = _indexed(config, "/joint_states.position")
+    assert sorted(JOINTS3D[k] for k, _ in measured) == sorted(f"steer_{n}" for n in STEERED_NAMES)
+    assert all(JOINTS3D[k] == f"steer_{label.split()[0]}" for k, label in measured)
+    # steering_angles has no stamp in its header: plotted by receive time
+    assert {p["timestampMethod"] for panel in config.values() for p in panel.get("paths", [])
+            if p["value"].startswith("/steering_angles")} == {"receiveTime"}
