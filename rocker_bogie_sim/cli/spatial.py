@@ -132,7 +132,7 @@ def cmd_simulate_spatial(args: argparse.Namespace) -> int:
     out = Path(args.out)
     check_output_dir(out, "--out")
     if args.bag:
-        raise RockerBogieError("--bag is not available with --model spatial yet")
+        check_output_dir(out / "bag", "--bag")
     control = getattr(args, "control", None) or "open"
     if control not in SPATIAL_LAWS:
         raise RockerBogieError(f"--control '{control}' is not available with --model spatial: use "
@@ -167,12 +167,14 @@ def cmd_simulate_spatial(args: argparse.Namespace) -> int:
         cmd = corner_steering(params, info["reference_speed_m_s"], info["yaw_rate_command_rad_s"])
         run, held = run_speed_control3d(model, cmd.wheel_speed_rad_s, steer, duration, x0, args.control_rate,
                                         args.voltage_limit)
+        inputs = np.column_stack([held, np.tile(inputs3d(0.0, steer)[6:], (len(held), 1))])
         info = {**info, "control": "speed", "speed_command_m_s": args.speed,
                 "wheel_speed_target_rad_s": {wheel_name(w): float(cmd.wheel_speed_rad_s[w]) for w in WHEELS3D},
                 "mean_wheel_voltage_v": {wheel_name(w): float(np.mean(held[:, k])) for k, w in enumerate(WHEELS3D)}}
         del info["wheel_voltage_v"]
     else:
-        run = run_spatial(model, inputs3d(volts, steer), duration, x0)
+        inputs = inputs3d(volts, steer)
+        run = run_spatial(model, inputs, duration, x0)
         info = {**info, "control": "open"}
     wall = time.perf_counter() - wall
     traj = trajectory(run, params)
@@ -201,14 +203,35 @@ def cmd_simulate_spatial(args: argparse.Namespace) -> int:
         from ..analysis.spatial_anim import save_gif
 
         save_gif(run, params, terrain, out / "animation.gif")
+    if args.bag:
+        _write_bag3d(out / "bag", run, params, inputs, summary, args.storage)
     print(f"spatial: {t_end:.2f} s simulated in {wall:.2f} s; distance {dist:.3f} m, mean yaw rate "
           f"{summary['mean_yaw_rate_rad_s']:.4f} rad/s")
     print(f"wrote {out}/trajectory.csv, summary.json, track.png, heights.png, forces.png"
-          + (", animation.gif" if args.gif else ""))
+          + (", animation.gif" if args.gif else "") + (f", bag/ ({args.storage})" if args.bag else ""))
     if run.error:
         print(f"rocker-bogie simulate: error: {run.error} (results up to then are in {out})", file=sys.stderr)
         return 2
     return 0
+
+
+def _write_bag3d(path: Path, run: SpatialRun, params: Rover3DParams, inputs: np.ndarray, summary: dict[str, Any],
+                 storage: str) -> None:
+    import shutil
+
+    from ..bag.offline3d import write_offline_bag3d
+
+    if path.exists():
+        shutil.rmtree(path)
+    info = {"source": "rocker-bogie simulate --model spatial", "model": "spatial", "scenario": summary["scenario"],
+            "terrain": summary["terrain"], "control": summary["control"],
+            "friction_coefficient": summary["friction_coefficient"]}
+    if summary.get("voltage_v") is not None:
+        info["voltage_v"] = summary["voltage_v"]
+    if summary.get("error"):
+        info["error"] = summary["error"]
+    write_offline_bag3d(path, run, params, inputs, {k: str(v) for k, v in info.items()}, storage,
+                        real_time_factor=summary.get("real_time_factor"))
 
 
 def _plots(traj: dict[str, np.ndarray], out: Path) -> None:

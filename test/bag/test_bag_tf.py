@@ -71,6 +71,44 @@ def test_an_offline_bag_over_a_step(tmp_path):
     assert max(rhos) - min(rhos) > 0.05  # the step pitched the rover: the check covers a pose that moves
 
 
+def test_an_offline_spatial_bag_turning_over_a_rock(tmp_path):
+    """``simulate --model spatial --bag``: the independent reader finds the live spatial plant's topics; the
+    odometry and contact points are the run's trajectory.csv, the URDF's FK at the recorded joints and TF puts
+    the wheels where the spatial kinematics does (1 mm), the steering commands are the run's."""
+    import csv
+    import json
+
+    from rocker_bogie_sim.cli import main
+
+    out = tmp_path / "sp"
+    assert main(["simulate", "--model", "spatial", "--terrain", "flat+rock:x=0.9,y=0.25,height=0.05,radius=0.25",
+                 "--yaw-rate", "0.15", "--duration", "2", "--bag", "--out", str(out)]) == 0
+    topics = read_bag(out / "bag")
+    assert TOPICS | {"/joint_states", "/odom", "/contact_forces", "/motor_states", "/wheel_voltages",
+                     "/steering_angles", "/plant_status", "/clock"} <= set(topics)
+    assert 'joint name="steer_front_left"' in topics["/robot_description"][0][1]["data"]
+    with (out / "trajectory.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(topics["/odom"]) == len(rows)
+    for (_, od), (_, cf), r in zip(topics["/odom"], topics["/contact_forces"], rows, strict=True):
+        p = od["pose"]["pose"]["position"]
+        assert (p["x"], p["y"], p["z"]) == pytest.approx((float(r["x_G"]), float(r["y_G"]), float(r["z_G"])), abs=1e-8)
+        front_left = next(w for w in cf["wheels"] if w["wheel"] == "front_left")
+        assert front_left["contact_point"] == pytest.approx([float(r[f"cp{a}_AL"]) for a in "xyz"], abs=1e-8)
+        assert front_left["normal_force"] == pytest.approx(float(r["N_AL"]), rel=1e-7)  # the CSV has 9 digits
+    assert [w["wheel"] for w in topics["/contact_forces"][-1][1]["wheels"]] == [
+        "front_left", "front_right", "middle_left", "middle_right", "rear_left", "rear_right"]
+    errors = bag_wheel_errors(topics, plant_wheel_centres3d, every=4)
+    assert len(errors) > 1000 and max(errors) < 1e-3
+    summary = json.loads((out / "summary.json").read_text())
+    steer = topics["/steering_angles"][-1][1]
+    assert dict(zip(steer["names"], steer["angles"], strict=True)) == pytest.approx(
+        {wheel_name(c): a for c, a in summary["steer_rad"].items()}, abs=1e-12)
+    q = [m["pose"]["pose"]["orientation"] for _, m in topics["/odom"]]
+    yaw = [2.0 * math.atan2(o["z"], o["w"]) for o in (q[0], q[-1])]  # small roll and pitch
+    assert (yaw[1] - yaw[0]) / 2.0 == pytest.approx(summary["mean_yaw_rate_rad_s"], abs=0.01)
+
+
 DEMO = REPO / "scripts" / "demo.py"
 
 

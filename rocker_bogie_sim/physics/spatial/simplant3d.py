@@ -81,6 +81,64 @@ class Snapshot3D:
                          [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
+class Measurements3D:
+    """The measurements (:class:`Snapshot3D`) of a spatial model's state vector and probes, for the node's
+    plant and for offline runs (``bag/offline3d.py``) alike."""
+
+    def __init__(self, params: Rover3DParams, states: list[str], probes: list[str]) -> None:
+        self.params = params
+        self._i = {s: k for k, s in enumerate(states)}
+        self._p = {name: k for k, name in enumerate(probes)}
+        pl, lk, st, body = params.planar, params.links, params.steering, params.body
+        self._j_eq = reflected_inertia_kg_m2(pl)
+        self._i_diff = lk.differential_inertia_kg_m2 + 2.0 * lk.rocker_inertia_kg_m2
+        self._inertia = (body.roll_inertia_kg_m2, body.pitch_inertia_kg_m2 + 2.0 * lk.rocker_inertia_kg_m2,
+                         body.yaw_inertia_kg_m2)
+        self._i_bogie = pl.links.bogie_inertia_kg_m2
+        self._i_steer = st.steer_inertia_kg_m2
+
+    def __call__(self, t: float, x: np.ndarray, pr: np.ndarray, u: np.ndarray) -> Snapshot3D:
+        """At time ``t`` (s): state ``x``, probes ``pr``, inputs ``u`` (six voltages, four steering commands)."""
+        i, p = self._i, self._p
+        m = self.params.planar.motor
+        mass = self.params.body.mass_kg
+        w_body = tuple(float(x[i[f"p_I_J{a}"]]) / self._inertia[k] for k, a in enumerate("xyz"))
+        delta_rate = float(x[i["p_I_diff"]]) / self._i_diff
+        delta = float(x[i["delta"]])
+        theta_y = float(x[i["theta_y"]])
+        pos: list[float] = [SIDE_SIGN[s] * delta for s in SIDES]
+        vel: list[float] = [SIDE_SIGN[s] * delta_rate for s in SIDES]
+        for s in SIDES:  # beta = psi + theta_y - sign delta
+            sg = SIDE_SIGN[s]
+            pos.append(float(x[i[f"psi_{s}"]]) + theta_y - sg * delta)
+            vel.append(float(x[i[f"p_I_bogie{s}"]]) / self._i_bogie + w_body[1] - sg * delta_rate)
+        for c in CORNERS:
+            pos.append(float(x[i[f"sigma_{c}"]]))
+            vel.append(float(x[i[f"p_I_s{c}"]]) / self._i_steer)
+        currents = [float(x[i[f"p_I_L{w}"]]) / m.inductance_h for w in WHEELS3D]
+        torques = [wheel_torque_nm(a, m) for a in currents]
+        for w in WHEELS3D:
+            pos.append(float(x[i[f"theta_{w}"]]))
+            vel.append(float(x[i[f"p_I_w{w}"]]) / self._j_eq)
+        q = np.array([x[i[f"q{k}"]] for k in range(4)], dtype=float)
+        q /= float(np.linalg.norm(q))
+        return Snapshot3D(
+            t=t, joint_position=pos, joint_velocity=vel,
+            joint_effort=[0.0] * (len(JOINTS3D) - len(WHEELS3D)) + torques,
+            position_m=(float(x[i["x_G"]]), float(x[i["y_G"]]), float(x[i["z_G"]])),
+            quaternion_xyzw=(float(q[1]), float(q[2]), float(q[3]), float(q[0])),
+            velocity_m_s=tuple(float(x[i[f"p_I_m{a}"]]) / mass for a in "xyz"),  # type: ignore[arg-type]
+            angular_velocity_rad_s=w_body,  # type: ignore[arg-type]
+            normal_force=[float(pr[p[f"N_{w}"]]) for w in WHEELS3D],
+            traction_force=[float(pr[p[f"Fl_{w}"]]) for w in WHEELS3D],
+            lateral_force=[float(pr[p[f"Ft_{w}"]]) for w in WHEELS3D],
+            slip=[-float(pr[p[f"slip_l_{w}"]]) for w in WHEELS3D],  # r omega - v: the planar sign
+            contact_point=[tuple(float(pr[p[f"cp{a}_{w}"]]) for a in "xyz") for w in WHEELS3D],  # type: ignore[misc]
+            wheel_centre=[tuple(float(pr[p[f"c{a}_{w}"]]) for a in "xyz") for w in WHEELS3D],  # type: ignore[misc]
+            current=currents, wheel_torque=torques, voltage=[float(v) for v in u[:6]],
+            steer_command=[float(v) for v in u[6:10]])
+
+
 class SpatialSimPlant:
     """Fixed-step spatial bond-graph plant for the node (inputs held between steps)."""
 
@@ -94,16 +152,7 @@ class SpatialSimPlant:
         self._x0 = start_state3d(self.model, x_rear_m)
         self.stepper = Stepper(self.model, self._x0, self.dt)  # type: ignore[arg-type]
         self.u = np.zeros(len(self.model.compiled.inputs))
-        c = self.model.compiled
-        self._i = {s: k for k, s in enumerate(c.states)}
-        self._p = {name: k for k, name in enumerate(c.probes)}
-        pl, lk, st, body = params.planar, params.links, params.steering, params.body
-        self._j_eq = reflected_inertia_kg_m2(pl)
-        self._i_diff = lk.differential_inertia_kg_m2 + 2.0 * lk.rocker_inertia_kg_m2
-        self._inertia = (body.roll_inertia_kg_m2, body.pitch_inertia_kg_m2 + 2.0 * lk.rocker_inertia_kg_m2,
-                         body.yaw_inertia_kg_m2)
-        self._i_bogie = pl.links.bogie_inertia_kg_m2
-        self._i_steer = st.steer_inertia_kg_m2
+        self.measure = Measurements3D(params, self.model.compiled.states, self.model.compiled.probes)
 
     @property
     def t(self) -> float:
@@ -134,43 +183,4 @@ class SpatialSimPlant:
         return bool(np.all(np.isfinite(self.stepper.x)))
 
     def snapshot(self) -> Snapshot3D:
-        x = self.stepper.x
-        pr = self.stepper.probes(self.u)
-        i, p = self._i, self._p
-        m = self.params.planar.motor
-        mass = self.params.body.mass_kg
-        w_body = tuple(float(x[i[f"p_I_J{a}"]]) / self._inertia[k] for k, a in enumerate("xyz"))
-        delta_rate = float(x[i["p_I_diff"]]) / self._i_diff
-        delta = float(x[i["delta"]])
-        theta_y = float(x[i["theta_y"]])
-        pos: list[float] = [SIDE_SIGN[s] * delta for s in SIDES]
-        vel: list[float] = [SIDE_SIGN[s] * delta_rate for s in SIDES]
-        for s in SIDES:  # beta = psi + theta_y - sign delta
-            sg = SIDE_SIGN[s]
-            pos.append(float(x[i[f"psi_{s}"]]) + theta_y - sg * delta)
-            vel.append(float(x[i[f"p_I_bogie{s}"]]) / self._i_bogie + w_body[1] - sg * delta_rate)
-        for c in CORNERS:
-            pos.append(float(x[i[f"sigma_{c}"]]))
-            vel.append(float(x[i[f"p_I_s{c}"]]) / self._i_steer)
-        currents = [float(x[i[f"p_I_L{w}"]]) / m.inductance_h for w in WHEELS3D]
-        torques = [wheel_torque_nm(a, m) for a in currents]
-        for w in WHEELS3D:
-            pos.append(float(x[i[f"theta_{w}"]]))
-            vel.append(float(x[i[f"p_I_w{w}"]]) / self._j_eq)
-        q = np.array([x[i[f"q{k}"]] for k in range(4)], dtype=float)
-        q /= float(np.linalg.norm(q))
-        return Snapshot3D(
-            t=self.stepper.t, joint_position=pos, joint_velocity=vel,
-            joint_effort=[0.0] * (len(JOINTS3D) - len(WHEELS3D)) + torques,
-            position_m=(float(x[i["x_G"]]), float(x[i["y_G"]]), float(x[i["z_G"]])),
-            quaternion_xyzw=(float(q[1]), float(q[2]), float(q[3]), float(q[0])),
-            velocity_m_s=tuple(float(x[i[f"p_I_m{a}"]]) / mass for a in "xyz"),  # type: ignore[arg-type]
-            angular_velocity_rad_s=w_body,  # type: ignore[arg-type]
-            normal_force=[float(pr[p[f"N_{w}"]]) for w in WHEELS3D],
-            traction_force=[float(pr[p[f"Fl_{w}"]]) for w in WHEELS3D],
-            lateral_force=[float(pr[p[f"Ft_{w}"]]) for w in WHEELS3D],
-            slip=[-float(pr[p[f"slip_l_{w}"]]) for w in WHEELS3D],  # r omega - v: the planar sign
-            contact_point=[tuple(float(pr[p[f"cp{a}_{w}"]]) for a in "xyz") for w in WHEELS3D],  # type: ignore[misc]
-            wheel_centre=[tuple(float(pr[p[f"c{a}_{w}"]]) for a in "xyz") for w in WHEELS3D],  # type: ignore[misc]
-            current=currents, wheel_torque=torques, voltage=[float(v) for v in self.u[:6]],
-            steer_command=[float(v) for v in self.u[6:10]])
+        return self.measure(self.stepper.t, self.stepper.x, self.stepper.probes(self.u), self.u)
