@@ -20,6 +20,8 @@ plant:
     imu_pitch_bias_rad: 0.0
     imu_rate_bias_rad_s: 0.0
     imu_accel_bias_m_s2: 0.0
+    imu_orientation_noise_rad: 0.0   # model spatial: per body axis
+    imu_orientation_bias_rad: 0.0
     # hardware backends only: the motor controllers on the CAN bus
     can:
       interface: "socketcan"      # python-can interface (socketcan, virtual, udp_multicast, ...)

@@ -114,6 +114,10 @@ PLANT = _table(
     Option("imu_pitch_bias_rad", 0.0, "imu: pitch bias", "rad", -1.0, 1.0, read_only=True),
     Option("imu_rate_bias_rad_s", 0.0, "imu: pitch-rate bias", "rad/s", -10.0, 10.0, read_only=True),
     Option("imu_accel_bias_m_s2", 0.0, "imu: acceleration bias, both axes", "m/s^2", -100.0, 100.0, read_only=True),
+    Option("imu_orientation_noise_rad", 0.0, "imu, model spatial: orientation noise per body axis (standard "
+                                             "deviation of a small rotation)", "rad", 0.0, 1.0, read_only=True),
+    Option("imu_orientation_bias_rad", 0.0, "imu, model spatial: orientation bias, a rotation by this angle about "
+                                            "each body axis", "rad", -1.0, 1.0, read_only=True),
     Option("publish_link_tf", True, "publish the links on /tf and /tf_static and the URDF on robot_description "
                                     "(false: robot_state_publisher does; odom -> base_link always)", read_only=True),
     # Hardware backends only (passed to them as options without the "can." prefix).

@@ -88,21 +88,48 @@ class SpatialImu:
     """The spatial rover's IMU at G, in ``base_link``: the body orientation (the odometry's quaternion), the
     body rates, and the specific force R^T (a_G + (0, 0, g)) (at rest on flat ground (0, 0, g)), a_G from the
     change of the CoM's world velocity between readings as in :class:`ImuModel` (0 at the first reading and
-    after a reset). The ``imu_rate_*`` and ``imu_accel_*`` noise and biases apply per axis; the orientation
-    is exact (the ``imu_pitch_*`` ones are the planar model's)."""
+    after a reset). The ``imu_rate_*`` and ``imu_accel_*`` noise and biases apply per axis. The orientation
+    is the true one turned by a small rotation in the body frame, the rotation vector (rad) of a constant
+    bias ``imu_orientation_bias_rad`` about each axis plus white noise of standard deviation
+    ``imu_orientation_noise_rad`` per axis (the ``imu_pitch_*`` ones are the planar model's); it draws from
+    its own seeded generator, so adding it leaves the rates' and accelerations' noise as it was."""
 
     def __init__(self, gravity_m_s2: float, rate_noise_rad_s: float = 0.0, accel_noise_m_s2: float = 0.0,
-                 rate_bias_rad_s: float = 0.0, accel_bias_m_s2: float = 0.0, seed: int = NOISE_SEED) -> None:
+                 rate_bias_rad_s: float = 0.0, accel_bias_m_s2: float = 0.0, seed: int = NOISE_SEED,
+                 orientation_noise_rad: float = 0.0, orientation_bias_rad: float = 0.0) -> None:
         self.g = gravity_m_s2
         self.noise = (rate_noise_rad_s, accel_noise_m_s2)
         self.bias = (rate_bias_rad_s, accel_bias_m_s2)
+        self.orientation_noise_rad = orientation_noise_rad
+        self.orientation_bias_rad = orientation_bias_rad
         self.rng = np.random.default_rng(seed)
+        self.rng_orientation = np.random.default_rng(seed + 1)
         self._last: tuple[float, np.ndarray] | None = None
 
     @classmethod
     def from_parameters(cls, gravity_m_s2: float, cfg: dict[str, Any]) -> SpatialImu:
         return cls(gravity_m_s2, cfg["imu_rate_noise_rad_s"], cfg["imu_accel_noise_m_s2"], cfg["imu_rate_bias_rad_s"],
-                   cfg["imu_accel_bias_m_s2"])
+                   cfg["imu_accel_bias_m_s2"], orientation_noise_rad=cfg["imu_orientation_noise_rad"],
+                   orientation_bias_rad=cfg["imu_orientation_bias_rad"])
+
+    def orientation_covariance(self) -> list[float]:
+        """sensor_msgs/Imu's orientation_covariance (row-major 3 x 3, rad^2): the noise's variance per axis."""
+        v = self.orientation_noise_rad ** 2
+        return [v, 0.0, 0.0, 0.0, v, 0.0, 0.0, 0.0, v]
+
+    def _orientation(self, q_xyzw: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+        """``q_xyzw`` turned by the bias and a noise draw (a rotation vector in the body frame)."""
+        if not (self.orientation_noise_rad or self.orientation_bias_rad):
+            return q_xyzw
+        rv = self.orientation_bias_rad + self.orientation_noise_rad * self.rng_orientation.standard_normal(3)
+        angle = float(np.linalg.norm(rv))
+        if angle == 0.0:
+            return q_xyzw
+        ex, ey, ez = (float(c) * math.sin(0.5 * angle) / angle for c in rv)
+        ew = math.cos(0.5 * angle)
+        x, y, z, w = q_xyzw  # q * e: the error rotation applied in the body frame
+        return (w * ex + x * ew + y * ez - z * ey, w * ey - x * ez + y * ew + z * ex,
+                w * ez + x * ey - y * ex + z * ew, w * ew - x * ex - y * ey - z * ez)
 
     def read(self, t_s: float, o: Any) -> tuple[tuple[float, float, float, float], tuple[float, float, float],
                                                  tuple[float, float, float]]:
@@ -123,4 +150,4 @@ class SpatialImu:
         draw = self.rng.standard_normal(6) if any(self.noise) else np.zeros(6)
         rates = tuple(float(v) + b_r + n_r * float(draw[k]) for k, v in enumerate(o.angular_velocity_rad_s))
         accel = tuple(float(v) + b_a + n_a * float(draw[3 + k]) for k, v in enumerate(f))
-        return (x, y, z, w), rates, accel  # type: ignore[return-value]
+        return self._orientation((x, y, z, w)), rates, accel  # type: ignore[return-value]

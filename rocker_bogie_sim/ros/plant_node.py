@@ -150,6 +150,8 @@ class PlantNode(Node):
         self.scene = ScenePublisher(self, scene, qos, bool(c["publish_link_tf"]),
                                     terrain if isinstance(terrain, Terrain) else None, c["x_rear_m"], self._stamp())
         self._msgs = Messages(self.core.wheels)
+        if self.imu3d is not None:
+            self._msgs.imu.orientation_covariance = self.imu3d.orientation_covariance()
         self._period_s = 1.0 / c["publish_rate_hz"]
         log.info(self.core.startup_line())
         self._thread = threading.Thread(target=self._loop, name="plant_loop", daemon=True)
