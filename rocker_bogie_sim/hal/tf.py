@@ -24,7 +24,6 @@ import numpy as np
 
 from ..physics.kinematics import points, pose_from_body
 from ..physics.params import WHEEL_ORDER, WHEELS, RoverParams
-from ..physics.spatial.simplant3d import STEERED_NAMES as STEER_WHEELS
 from ..physics.spatial.simplant3d import WHEEL_NAMES3D
 from ..physics.terrain import Terrain
 from ..physics.urdf import WHEEL_Y_M, Robot, Transform, odom_to_base_link, robot, urdf_text
@@ -141,7 +140,8 @@ TERRAIN3D_HALF_WIDTH_M = 3.0
 class Scene3D:
     """The spatial rover's frames and drawings: ``odom`` -> ``base_link`` from the 3D odometry; with a
     spatial URDF (``physics/urdf.py``) its joints from joint_states; the contact arrows at each wheel's
-    contact point (normal along the terrain's normal there, traction along the tangent-plane force)."""
+    contact point (normal along the terrain's normal there, traction along the tangent-plane force, resolved
+    on the wheel's true rolling direction from the published pose and joint angles)."""
 
     def __init__(self, params3d: Any, terrain: Any) -> None:
         from ..physics.urdf import spatial_robot, urdf_text3d
@@ -167,8 +167,20 @@ class Scene3D:
 
     def contact_arrows(self, out: PlantOutputs) -> list[Arrow]:
         c = out.contacts
-        if c is None or c.contact_point_m is None or c.lateral_n is None:
+        o = out.odometry
+        if c is None or c.contact_point_m is None or c.lateral_n is None or not isinstance(o, Odometry3D):
             return []
+        from ..physics.spatial.kinematics3d import WHEELS3D, forward_kinematics
+        from ..physics.spatial.simplant3d import joints_from_named
+
+        # The wheels' true axles (their link's orientation turned by the measured steering angle), from the
+        # kinematics at the published pose and joint angles.
+        named = dict(zip(out.joints.names, out.joints.position, strict=True))
+        x, y, z, w = o.quaternion_xyzw
+        R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        frames = forward_kinematics(self.params3d, np.asarray(o.position_m, dtype=float), R, joints_from_named(named))
         arrows = []
         for k, name in enumerate(self.wheel_names):
             p = np.asarray(c.contact_point_m[k], dtype=float)
@@ -177,15 +189,9 @@ class Scene3D:
             _, hx, hy = self.terrain.evaluate(np.array([p[0]]), np.array([p[1]]))
             n = np.array([-float(hx[0]), -float(hy[0]), 1.0])
             n /= np.linalg.norm(n)
-            # The tangent-plane force: along the wheel's rolling direction l and n x l; l is not in the outputs,
-            # so the arrow uses the heading of the body projected on the tangent plane (steering shown by its size).
-            x, y, z, w = out.odometry.quaternion_xyzw if isinstance(out.odometry, Odometry3D) else (0.0, 0.0, 0.0, 1.0)
-            head = np.array([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)])
-            steer = dict(zip(STEER_WHEELS, out.steer_command_rad, strict=False)).get(name, 0.0)
-            cs, sn = math.cos(steer), math.sin(steer)
-            side = np.cross(np.array([0.0, 0.0, 1.0]), head)
-            head = cs * head + sn * side
-            l_dir = head - float(head @ n) * n
+            # The tangent-plane force as the plant resolves it: along the rolling direction l = a x n (a the
+            # wheel's axle) and along n x l.
+            l_dir = np.cross(frames.wheels[WHEELS3D[k]][:, 1], n)
             l_dir /= np.linalg.norm(l_dir)
             t_dir = np.cross(n, l_dir)
             force = c.tangential_n[k] * l_dir + c.lateral_n[k] * t_dir

@@ -80,3 +80,52 @@ def test_spatial_core_takes_six_voltages_and_steering_and_carries_the_weight_at_
     finally:
         backend.deactivate()
         backend.close()
+
+
+def test_contact_arrows_resolve_the_traction_along_the_wheels_true_heading_not_the_command():
+    """The traction arrow is tangential_force along l = a x n and lateral_force along n x l, with the axle a of
+    the wheel as an independent URDF parser puts it at the published joint angles: while the servo is still
+    turning towards its command, the arrow follows the wheel, not the command."""
+    import numpy as np
+
+    from rocker_bogie_sim.hal.tf import FORCE_SCALE_M_PER_N, Scene3D
+    from rocker_bogie_sim.physics.urdf import urdf_text3d
+
+    from ..urdf_fk import homogeneous, link_poses, parse, quaternion_matrix
+
+    p3 = load_params3d()
+    cfg: dict[str, Any] = {name: o.default for name, o in schema.PLANT.items()} | {"model": "spatial"}
+    backend = start_backend(p3.planar, cfg, p3)
+    core = PlantCore(p3.planar, cfg, backend, now_s=0.0, log=Log())
+    scene = Scene3D(p3, backend.terrain)
+    robot = parse(urdf_text3d(p3))
+    try:
+        t = 0.0
+        for k in range(40):  # 0.4 s driving at 6 V: traction on every wheel
+            t = 0.01 * k
+            core.command(list(WHEEL_NAMES3D), [6.0] * 6, t)
+            out, _ = core.tick(t)
+        assert core.steer(["front_left"], [0.5], t)
+        for k in range(41, 45):  # 0.04 s: the servo (2 rad/s at most) is still on its way to 0.5 rad
+            core.command(list(WHEEL_NAMES3D), [6.0] * 6, 0.01 * k)
+            out, _ = core.tick(0.01 * k)
+        assert out is not None and out.contacts is not None and isinstance(out.odometry, Odometry3D)
+        q = dict(zip(out.joints.names, out.joints.position, strict=True))
+        assert 0.02 < q["steer_front_left"] < 0.2
+        o = out.odometry
+        poses = link_poses(robot, q, homogeneous(quaternion_matrix(o.quaternion_xyzw), o.position_m))
+        arrows = {(a.wheel, a.kind): a for a in scene.contact_arrows(out)}
+        n = np.array([0.0, 0.0, 1.0])  # flat ground
+        for k, name in enumerate(WHEEL_NAMES3D):
+            a = arrows[(name, "traction")]
+            force = (np.array(a.end) - np.array(a.start)) / FORCE_SCALE_M_PER_N
+            axle = poses[f"wheel_{name}"][:3, 1]
+            roll = np.cross(axle, n) / np.linalg.norm(np.cross(axle, n))
+            c = out.contacts
+            assert force @ roll == pytest.approx(c.tangential_n[k], abs=1e-9), name
+            assert force @ np.cross(n, roll) == pytest.approx(c.lateral_n[k], abs=1e-9), name
+            assert force @ n == pytest.approx(0.0, abs=1e-9)
+        assert abs(out.contacts.tangential_n[0]) > 0.3  # a force worth drawing (the rolling resistance)
+    finally:
+        backend.deactivate()
+        backend.close()
