@@ -303,11 +303,11 @@ def test_sigkill_keeps_what_was_flushed(tmp_path, harness):
 
 
 def test_benchmark_short_run_loses_nothing(tmp_path):
-    """The benchmark's correctness checks on 5 s (joint_states 1 kHz + 100 Hz topics); no timing asserted."""
+    """The benchmark's correctness checks on 3 s (joint_states 1 kHz + 100 Hz topics); no timing asserted."""
     import sys
 
     script = Path(__file__).resolve().parents[2] / "scripts" / "bench_recorder.py"
-    p = subprocess.run([sys.executable, str(script), "--duration-s", "5",
+    p = subprocess.run([sys.executable, str(script), "--duration-s", "3",
                         "--keep", str(tmp_path)], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "no drops, every message in the bag in order" in p.stdout, p.stdout

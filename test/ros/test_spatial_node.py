@@ -154,3 +154,47 @@ def test_cmd_vel_through_corner_steering_gives_the_commanded_yaw_rate(spatial):
     finally:
         ctrl.terminate()
         ctrl.communicate(timeout=15)
+
+
+def test_skid_mode_turns_by_the_wheel_speeds_alone_with_the_steering_at_zero(spatial):
+    """mode skid: cmd_vel (0.1 m/s, -0.3 rad/s) gives a yaw rate of the commanded sign (below it: the wheels
+    slip sideways), the outer (left) wheels faster than the inner ones, and the corners held at 0 rad."""
+    _, h = spatial
+    ctrl = subprocess.Popen([str(CONTROLLER), "--ros-args", "-p", "model:=spatial", "-p", "mode:=skid"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        from geometry_msgs.msg import Twist
+        from rocker_bogie_msgs.msg import SteeringAngles
+
+        pub = h.node.create_publisher(Twist, "cmd_vel", 10)
+        cmd = Twist()
+        cmd.linear.x, cmd.angular.z = 0.1, -0.3
+        last = [0.0]
+
+        def drive() -> None:
+            if time.monotonic() - last[0] > 0.05:
+                pub.publish(cmd)
+                last[0] = time.monotonic()
+
+        steering: list[Any] = []
+        h.node.create_subscription(SteeringAngles, "steering_angles", steering.append, 10)
+        assert h.spin_until(lambda: bool(steering), 30.0, every=drive), "no steering_angles from the skid controller"
+        h.wait_s(1.0, every=drive)  # 2 s simulated: the corners back at 0, the wheels at their speeds
+        n = len(h.odom)
+        h.wait_s(0.7, every=drive)
+        window = h.odom[n:]
+        t = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in window]
+        assert len(window) > 5 and t[-1] - t[0] > 1.0
+        yaw = [2.0 * math.atan2(m.pose.pose.orientation.z, m.pose.pose.orientation.w) for m in window]
+        rate = (yaw[-1] - yaw[0]) / (t[-1] - t[0])
+        assert -0.3 < rate < -0.02, rate  # the commanded sign, below the command (side slip)
+        assert all(a == 0.0 for m in steering for a in m.angles) and len(steering[-1].names) == 4
+        js = h.joints[-1]
+        q = dict(zip(js.name, js.position, strict=True))
+        assert all(abs(q[f"steer_{n}"]) < 0.01 for n in STEERED_NAMES), q
+        w = dict(zip(js.name, js.velocity, strict=True))
+        assert min(w[f"wheel_{s}_left"] for s in ("front", "middle", "rear")) > \
+            max(w[f"wheel_{s}_right"] for s in ("front", "middle", "rear"))  # turning right: the left side outer
+    finally:
+        ctrl.terminate()
+        ctrl.communicate(timeout=15)
