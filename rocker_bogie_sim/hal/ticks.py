@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import math
+import os
 
 LATE_MS = 2.0
 """A tick this much off its period is counted late (ms)."""
@@ -103,3 +104,22 @@ class PacedClock:
         """The most physics steps one tick may take (CATCH_UP_TICKS ticks' worth, at least 1)."""
         per_tick = self.steps_per_tick * self.real_time_factor
         return max(1, math.ceil(CATCH_UP_TICKS * per_tick))
+
+
+def use_realtime_priority(priority: int) -> str | None:
+    """Put the calling thread on SCHED_FIFO at ``priority`` (1 ... 99; 0 leaves it alone). Returns why it could
+    not (one line: not permitted, no such scheduler), else None. Linux: the thread's id is its own."""
+    if priority <= 0:
+        return None
+    if not hasattr(os, "sched_setscheduler") or not hasattr(os, "SCHED_FIFO"):
+        return "realtime_priority: this system has no SCHED_FIFO; the loop runs on the normal scheduler"
+    import threading
+
+    try:
+        os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(priority))
+    except PermissionError:
+        return (f"realtime_priority {priority}: SCHED_FIFO is not permitted (needs CAP_SYS_NICE or an rtprio "
+                "limit); the loop runs on the normal scheduler")
+    except OSError as exc:
+        return f"realtime_priority {priority}: SCHED_FIFO refused ({exc}); the loop runs on the normal scheduler"
+    return None

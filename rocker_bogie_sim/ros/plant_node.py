@@ -30,6 +30,7 @@ start (changing it would move the stamps off the clock they were started on).
 from __future__ import annotations
 
 import array
+import gc
 import math
 import sys
 import threading
@@ -69,6 +70,7 @@ from ..hal.checks import SIM_TIME_REFUSED, change_problem, startup_problem  # no
 from ..hal.imu import ImuModel, SpatialImu, ros_imu_fields  # noqa: E402
 from ..hal.plant_core import PlantConfigError, PlantCore, start_backend  # noqa: E402
 from ..hal.tf import Scene  # noqa: E402
+from ..hal.ticks import use_realtime_priority  # noqa: E402
 from ..physics.params import (  # noqa: E402
     RoverParams,
     load_params,
@@ -154,6 +156,10 @@ class PlantNode(Node):
             self._msgs.imu.orientation_covariance = self.imu3d.orientation_covariance()
         self._period_s = 1.0 / c["publish_rate_hz"]
         log.info(self.core.startup_line())
+        # The objects of the imports and the set-up stay: the collector no longer walks them (a full collection
+        # over them took milliseconds, in the loop thread's way).
+        gc.collect()
+        gc.freeze()
         self._thread = threading.Thread(target=self._loop, name="plant_loop", daemon=True)
         self._thread.start()
 
@@ -199,6 +205,11 @@ class PlantNode(Node):
     # ----------------------------------------------------------------- loop
     def _loop(self) -> None:
         """The tick at every period on the monotonic clock, until stop(); a late tick is not repeated."""
+        # SCHED_FIFO for this thread only: the executor's thread stays on the normal scheduler (on FIFO too, a
+        # plant was seen not to exit on SIGTERM).
+        problem = use_realtime_priority(int(self._cfg["realtime_priority"]))
+        if problem is not None:
+            self.get_logger().warning(problem)
         next_s = time.monotonic() + self._period_s
         while not self._halt.is_set():
             wait_s = next_s - time.monotonic()

@@ -323,3 +323,31 @@ def test_start_backend_refuses_real_time_factor_for_hardware(params: RoverParams
     with pytest.raises(PlantConfigError, match=r"^parameter 'real_time_factor' = 2: backend 'vesc' runs in real "
                                                r"time \(1.0 only\)$"):
         start_backend(params, config(backend="vesc", real_time_factor=2.0))
+
+
+def test_realtime_priority_puts_only_the_calling_thread_on_sched_fifo_or_says_why_not():
+    import os
+    import threading
+
+    from rocker_bogie_sim.hal.ticks import use_realtime_priority
+
+    assert use_realtime_priority(0) is None
+    result: dict[str, object] = {}
+
+    def worker(priority: int) -> None:  # a thread of its own, ended at once: nothing stays on SCHED_FIFO
+        result["problem"] = use_realtime_priority(priority)
+        result["policy"] = os.sched_getscheduler(threading.get_native_id())
+
+    for priority in (10, 100):
+        t = threading.Thread(target=worker, args=(priority,))
+        t.start()
+        t.join()
+        problem = result["problem"]
+        if priority == 100:  # beyond SCHED_FIFO's 1 ... 99: refused, and said so in one line
+            assert isinstance(problem, str) and "realtime_priority 100" in problem and "\n" not in problem
+            assert result["policy"] == os.SCHED_OTHER
+        elif problem is None:  # permitted here (root): that thread alone
+            assert result["policy"] == os.SCHED_FIFO
+        else:
+            assert "not permitted" in str(problem) and result["policy"] == os.SCHED_OTHER
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the test's own thread is untouched
