@@ -50,6 +50,8 @@ def state_atol(model: RoverModel) -> np.ndarray:
     return np.array([MOMENTUM_ATOL if s.startswith("p_I_") and not s.startswith("p_I_L") else ATOL
                      for s in model.states])
 MAX_STEP_S = 0.02
+MAX_JAC_AGE = 30
+"""Accepted steps one Jacobian may serve in the W-method ``ros34pw2`` (``c/rbs_row.c``)."""
 CHUNK_S = 0.25
 """The offline runners integrate in chunks of this length (progress is reported after each)."""
 CHUNK_CALL_BUDGET = 40_000
@@ -306,7 +308,7 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
     cols, pat, geo, pen = _native_indices(model)
     code = NATIVE_METHODS[method]
     io = np.zeros(4)
-    stats = np.zeros(7, dtype=np.int64)
+    stats = np.zeros(8, dtype=np.int64)  # [7]: the W-method's momentum-only Jacobians
     atol = state_atol(model)
     x = np.array(x0, dtype=float)
     per_chunk = max(1, round(CHUNK_S * sample_hz))
@@ -328,7 +330,8 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
         io[3] = 0.0
         n_ok = native.ros_chunks(code, io, x, ts[np.array(bounds[first:last + 1])], u_tab, u_t, ts[k + 1:k1 + 1],
                                  xs[k + 1:k1 + 1], pr[k + 1:k1 + 1], rtol, atol, max_step_s, cols, pat, geo, pen,
-                                 MAX_PENETRATION_M, budgets_all[first:last + 1], stats)
+                                 MAX_PENETRATION_M, budgets_all[first:last + 1], stats,
+                                 MAX_JAC_AGE)
         status = int(stats[5])
         if status == 4:
             # The samples before the chunk over its budget are good; that chunk starts at its first sample's

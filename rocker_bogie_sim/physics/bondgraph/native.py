@@ -51,8 +51,9 @@ import numpy as np
 from .codegen import Assign, CompiledModel
 
 _P = ctypes.c_void_p
-METHODS = {"rodas4": 0, "rodas3": 1}
-"""The C integrator's Rosenbrock methods (``rbs_ros``): name -> number."""
+METHODS = {"rodas4": 0, "rodas3": 1, "ros34pw2": 2}
+"""The C integrator's Rosenbrock methods (``rbs_ros_chunks``): name -> number; ``ros34pw2`` is the
+Rosenbrock-W method of ``rbs_row``, which keeps a Jacobian across steps."""
 CFLAGS = ("-O3", "-fno-math-errno", "-Wall", "-Wextra")
 """Compiler flags of the runtime build (the sources compile without a warning: a test adds -Werror)."""
 _FIXED_C = ("rbs_steps.c", "rbs_ros.c", "rbs_row.c")
@@ -329,7 +330,7 @@ def _load(library: str) -> ctypes.CDLL:
     lib.rbs_ros.restype = ctypes.c_int
     lib.rbs_ros_chunks.argtypes = [ctypes.c_int, _P, _P, _P, ctypes.c_int, _P, _P, ctypes.c_int, _P, ctypes.c_int, _P,
                                    _P, ctypes.c_double, _P, ctypes.c_double, _P, ctypes.c_int, _P, _P, _P,
-                                   ctypes.c_int, ctypes.c_double, _P, _P, _P, _P, ctypes.c_int]
+                                   ctypes.c_int, ctypes.c_double, _P, ctypes.c_int, _P, _P, _P, ctypes.c_int]
     lib.rbs_ros_chunks.restype = ctypes.c_int
     lib.rbs_row.argtypes = [_P, _P, ctypes.c_double, _P, _P, ctypes.c_int, _P, ctypes.c_int, _P, _P,
                             ctypes.c_double, _P, ctypes.c_double, _P, ctypes.c_int, _P, _P, _P,
@@ -416,20 +417,23 @@ class NativeModel:
     def ros_chunks(self, method: int, io: np.ndarray, x: np.ndarray, ends: np.ndarray, u_tab: np.ndarray,
                    u_t: np.ndarray, ts: np.ndarray, xs: np.ndarray, pr: np.ndarray, rtol: float, atol: np.ndarray,
                    h_max: float, cols: np.ndarray, pat: np.ndarray, geo_dep: np.ndarray, pen: np.ndarray,
-                   max_pen: float, budgets: np.ndarray, stats: np.ndarray) -> int:
+                   max_pen: float, budgets: np.ndarray, stats: np.ndarray, max_jac_age: int = 1) -> int:
         """:meth:`ros` through several chunks in one call (``rbs_ros_chunks``): the same steps as one
         :meth:`ros` call per chunk, without the round trips.
 
         ``ends`` (float64): the chunks' end times, increasing; ``budgets`` (int64): the rhs calls each
         may spend; ``io`` = [t, proposed step, time of a failure, out: the index in ``ts`` of the first
         sample of the last chunk begun] (float64, 4). A chunk over its budget stops the call with
-        status 4 (``stats[5]``); the samples before ``io[3]`` are the good ones.
+        status 4 (``stats[5]``); the samples before ``io[3]`` are the good ones. ``method`` 2 (``ros34pw2``)
+        is :meth:`row`'s W-method, a Jacobian kept for up to ``max_jac_age`` accepted steps (``stats``: 8
+        entries); the others take one at every step and ignore ``max_jac_age``.
         """
         return self._ros_chunks(method, io.ctypes.data, x.ctypes.data, ends.ctypes.data, len(ends),
                                 u_tab.ctypes.data, u_t.ctypes.data, len(u_t), ts.ctypes.data, len(ts),
                                 xs.ctypes.data, pr.ctypes.data, rtol, atol.ctypes.data, h_max, cols.ctypes.data,
                                 len(cols), pat.ctypes.data, geo_dep.ctypes.data, pen.ctypes.data, len(pen), max_pen,
-                                budgets.ctypes.data, stats.ctypes.data, self._p_ptr, self._t_ptr, self._n_seg)
+                                budgets.ctypes.data, max_jac_age, stats.ctypes.data, self._p_ptr, self._t_ptr,
+                                self._n_seg)
     def row(self, io: np.ndarray, x: np.ndarray, t_end: float, u_tab: np.ndarray, u_t: np.ndarray, ts: np.ndarray,
             xs: np.ndarray, pr: np.ndarray, rtol: float, atol: np.ndarray, h_max: float, cols: np.ndarray,
             pat: np.ndarray, geo_dep: np.ndarray, pen: np.ndarray, max_pen: float, budget: int, stats: np.ndarray,

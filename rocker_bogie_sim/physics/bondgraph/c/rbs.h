@@ -38,12 +38,13 @@ int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab
             const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,
             const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
             long budget, long* stats, const double* P, const double* Tseg, int nT);
-/* The same through several chunks in one call (ends, budgets: one per chunk; io: 4 entries, rbs_ros.c). */
+/* The same through several chunks in one call (ends, budgets: one per chunk; io: 4 entries, rbs_ros.c);
+ * method 2 is the W-method of rbs_row, a Jacobian kept for up to max_jac_age steps (stats: 8 entries). */
 int rbs_ros_chunks(int method, double* io, double* x, const double* ends, int n_e, const double* u_tab,
                    const double* u_t, int n_ut, const double* ts, int n_s, double* xs, double* pr, double rtol,
                    const double* atol, double h_max, const int* cols, int ncol, const int* pat, const int* geo_dep,
-                   const int* pen, int n_pen, double max_pen, const long* budgets, long* stats, const double* P,
-                   const double* Tseg, int nT);
+                   const int* pen, int n_pen, double max_pen, const long* budgets, int max_jac_age, long* stats,
+                   const double* P, const double* Tseg, int nT);
 /* The adaptive Rosenbrock-W integrator, a Jacobian kept for up to max_jac_age steps (rbs_row.c). */
 int rbs_row(double* io, double* x, double t_end, const double* u_tab, const double* u_t, int n_ut,
             const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,

@@ -1,6 +1,7 @@
 /* ---- adaptive linearly implicit (Rosenbrock) integrator over rbs_rhs ---- */
 #include "rbs.h"
 #define RBS_MAXS 6
+#define RBS_ROS34PW2 2  /* the method number of the W-method */
 typedef struct {
     int s;               /* stages */
     double elo;          /* order of the error estimate + 1 */
@@ -42,6 +43,20 @@ static int rbs_tableau(int method, rbs_tab* T) {
         T->s = 4; T->elo = 3.0; rbs_fill(T, 4, a, c);
         for (int i = 0; i < 4; ++i) { T->al[i] = al[i]; T->ga[i] = ga[i]; T->M[i] = m[i]; T->newf[i] = 1; }
         T->newf[1] = 0; T->E[3] = 1.0;
+        return 0;
+    }
+    if (method == RBS_ROS34PW2) {  /* ROS34PW2 (Rang & Angermann, BIT 45, 2005): 4 stages, order 3(2),
+                                     * stiffly accurate, L-stable, order 3 as a W-method (rbs_row.c) */
+        static const double a[6] = {2.0, 1.4192173174557652, -0.25923221167296978, 4.1847604823191613,
+                                    -0.28519201735549599, 2.2942803602790423};
+        static const double c[6] = {-4.5885607205580836, -4.1847604823191613, 0.28519201735549599,
+                                    -6.3681792001283597, -6.7956209444668367, 2.8700986043310555};
+        static const double m[4] = {4.1847604823191613, -0.28519201735549599, 2.2942803602790423, 1.0};
+        static const double e[4] = {0.27774994764796810, -1.4032398951759995, 1.7726301276675510, 0.5};
+        static const double al[4] = {0.0, 0.87173304301691801, 0.73157995778885238, 1.0};
+        static const double ga[4] = {0.43586652150845900, -0.43586652150845900, -0.41333337623388650, 0.0};
+        T->s = 4; T->elo = 3.0; rbs_fill(T, 4, a, c);
+        for (int i = 0; i < 4; ++i) { T->al[i] = al[i]; T->ga[i] = ga[i]; T->M[i] = m[i]; T->E[i] = e[i]; T->newf[i] = 1; }
         return 0;
     }
     return -1;
@@ -147,23 +162,26 @@ static void rbs_solve(const double* J, double g, const double* Gr, const int* pi
     for (int a = 0; a < m; ++a) r[RBS_KP[a]] = rr[a];
 }
 /* Forward-difference Jacobian (row-major). cols: groups of columns with no row in common (structurally),
- * each as [count, col, col, ...], one f evaluation per group; pat: the structural non-zeros (row-major). */
+ * each as [count, col, col, ...], one f evaluation per group; pat: the structural non-zeros (row-major).
+ * A group no geometry depends on (momenta only) reuses the geometry (rbs_fg, reuse 1; G holds x's).
+ * momenta_only: only those groups are taken anew, the other columns of J kept. */
 static void rbs_jac(rbs_ctx* c, double t, const double* x, const double* f0, const int* cols, int ncol,
-                    const int* pat, const int* geo_dep, double* G, double* J) {
+                    const int* pat, const int* geo_dep, double* G, double* J, int momenta_only) {
     double xp[RBS_N], fp[RBS_N], d[RBS_N];
     memcpy(xp, x, sizeof xp);
-    memset(J, 0, sizeof(double) * RBS_N * RBS_N);
+    if (!momenta_only) memset(J, 0, sizeof(double) * RBS_N * RBS_N);
     for (int q = 0; q < ncol;) {
         int cnt = cols[q];
         const int* g = cols + q + 1;
+        int reuse = 1;
+        for (int k = 0; k < cnt; ++k) if (geo_dep[g[k]]) reuse = 0;
+        if (momenta_only && !reuse) { q += cnt + 1; continue; }
         for (int k = 0; k < cnt; ++k) {
             int j = g[k];
             double dj = 1.4901161193847656e-08 * fmax(fabs(x[j]), 1e-3);
             xp[j] = x[j] + dj;
             d[j] = xp[j] - x[j];
         }
-        int reuse = 1;
-        for (int k = 0; k < cnt; ++k) if (geo_dep[g[k]]) reuse = 0;
         if (reuse) rbs_fg(c, t, xp, fp, G, 1); else rbs_f(c, t, xp, fp);
         for (int k = 0; k < cnt; ++k) {
             int j = g[k];
@@ -180,45 +198,47 @@ static void rbs_hermite(double t0, double h, const double* y0, const double* f0,
     for (int i = 0; i < RBS_N; ++i) y[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i];
 }
 
-/* stats: [0] steps accepted, [1] rejected, [2] rhs calls, [3] Jacobians, [4] LU factorisations,
- *        [5] status (0 ok, 1 not finite, 2 penetration, 3 step too small, 4 call budget), [6] samples written
- * io: [0] t (in/out), [1] h (in: proposed, out: next), [2] time of the failure, [3] out: the first sample
- *     of the last chunk begun
- * The run goes through the chunks ending at ends[0..n_e-1] (increasing, the last one the end), landing
- * on each end as if each chunk were a call of its own (the same steps); chunk e may spend budgets[e]
- * rhs calls (over it: status 4; the chunk is to be integrated otherwise from the sample before io[3]).
- * Samples at ts[0..n_s-1] (ts increasing, > t) are written to xs (n_s x N) and pr (n_s x NPR). */
-int rbs_ros_chunks(int method, double* io, double* x, const double* ends, int n_e, const double* u_tab, const double* u_t,
-                   int n_ut, const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol,
-                   double h_max, const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen,
-                   int n_pen, double max_pen, const long* budgets, long* stats, const double* P, const double* Tseg,
-                   int nT) {
-    rbs_tab tab;
-    if (rbs_tableau(method, &tab) != 0) return -1;
+/* The one step loop of every method (rbs_ros, rbs_ros_chunks, rbs_row).
+ * w = 0 (RODAS4, RODAS3): a new Jacobian at each new point (not again after a rejection).
+ * w = 1 (the W-method ROS34PW2, rbs_row.c): a Jacobian serves up to max_jac_age accepted steps. A new
+ *   one is taken (at the next step's base point) when it has served them, or when a step was rejected
+ *   with a Jacobian older than that step: then, while the whole Jacobian is younger than RBS_W_GEO_AGE
+ *   accepted steps, only its momentum columns are taken anew (rbs_jac, momenta_only). The factorisation
+ *   of W = I/(h gamma) - J is kept while the step size stays (a proposal within [1, 1.2] of the step keeps
+ *   the step), and a step cut to land on a chunk's end does not lower the next one.
+ * Chunk e ends at ends[e] and may spend budgets[e] rhs calls; each chunk starts as a call of its own
+ * would (f, the call count and the step state anew, the step size carried over). */
+#define RBS_W_GEO_AGE 10
+static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, double* x, const double* ends, int n_e,
+                   const double* u_tab, const double* u_t, int n_ut, const double* ts, int n_s, double* xs,
+                   double* pr, double rtol, const double* atol, double h_max, const int* cols, int ncol,
+                   const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
+                   const long* budgets, long* stats, const double* P, const double* Tseg, int nT) {
     rbs_ctx c = {P, Tseg, nT, u_tab, u_t, n_ut, 0, {0}, 0};
     for (int i = 0; i < RBS_NU; ++i) c.u[i] = u_tab[i];
-    const int s = tab.s;
+    const int s = tab->s;
     double t = io[0], h = io[1];
     double f0[RBS_N], f1[RBS_N], y1[RBS_N], yi[RBS_N], K[RBS_MAXS][RBS_N], fs[RBS_N], ft[RBS_N];
     double J[RBS_N * RBS_N], G[RBS_N * RBS_N], dxs[RBS_N], prb[RBS_NPR > 0 ? RBS_NPR : 1], geo[RBS_NG];
     int piv[RBS_N];
     const int non_auto = n_ut > 1;
     double dinv[RBS_N] = {0};  /* written by rbs_factor before any use */
-    int k_s = 0, status = 0, reject_last = 0, jac_age = 1;  /* accepted steps since the Jacobian */
-    long acc = 0, rej = 0, njac = 0, nlu = 0;
+    int k_s = 0, status = 0, reject_last = 0;
+    int jac_age = -1;  /* accepted steps since the Jacobian (-1: none at this chunk yet) */
+    int geo_age = 0;   /* accepted steps since the last whole Jacobian */
+    long acc = 0, rej = 0, njac = 0, njac_m = 0, nlu = 0;
     double h_lu = -1.0;
     int e = 0, k_chunk = 0;  /* the chunk, and the first sample of it */
     double t_end = ends[0];
     long calls0 = 0;
+    if (max_jac_age < 1) max_jac_age = 1;
     rbs_fg(&c, t, x, f0, geo, 0);
     if (h <= 0.0) h = 1e-6;
     while (k_s < n_s && status == 0) {
-        if (e < n_e - 1 && ts[k_s] > t_end) {
-            /* chunk e done (its last sample written): the next one starts as a call of its own would,
-             * with f, the call count and the step state anew */
+        if (e < n_e - 1 && ts[k_s] > t_end) {  /* chunk e done (its last sample written) */
             t_end = ends[++e]; k_chunk = k_s; calls0 = c.calls;
             rbs_fg(&c, t, x, f0, geo, 0);
-            jac_age = 1; reject_last = 0; h_lu = -1.0;
+            jac_age = -1; geo_age = 0; reject_last = 0; h_lu = -1.0;
         }
         if (c.calls - calls0 > budgets[e]) { status = 4; break; }
         double rem = t_end - t;
@@ -231,13 +251,18 @@ int rbs_ros_chunks(int method, double* io, double* x, const double* ends, int n_
             continue;
         }
         if (h > h_max) h = h_max;
+        const double h_want = h;
         if (h >= rem || rem - h < 0.01 * h) h = rem;  /* no sliver before the end */
         if (h < 1e-14 * fmax(1.0, fabs(t))) { status = 3; break; }
-        if (jac_age > 0) {  /* a new Jacobian at each new point (not again after a rejection) */
-            rbs_jac(&c, t, x, f0, cols, ncol, pat, geo_dep, geo, J);
-            njac++; jac_age = 0; h_lu = -1.0;
+        int new_jac = w ? (jac_age < 0 || (jac_age > 0 && (reject_last || jac_age >= max_jac_age))) : jac_age != 0;
+        if (new_jac) {
+            int momenta_only = w && jac_age >= 0 && geo_age < RBS_W_GEO_AGE && reject_last;
+            rbs_jac(&c, t, x, f0, cols, ncol, pat, geo_dep, geo, J, momenta_only);
+            if (momenta_only) njac_m++;
+            else { njac++; geo_age = 0; }
+            jac_age = 0; h_lu = -1.0;
         }
-        double g = 1.0 / (h * tab.ga[0]);
+        double g = 1.0 / (h * tab->ga[0]);
         if (h != h_lu) {
             nlu++;
             if (rbs_factor(J, g, G, piv, dinv) != 0) { h *= 0.25; reject_last = 1; rej++; h_lu = -1.0; continue; }
@@ -249,36 +274,36 @@ int rbs_ros_chunks(int method, double* io, double* x, const double* ends, int n_
             for (int i = 0; i < RBS_N; ++i) ft[i] = (ft[i] - f0[i]) / dt;
         }
         double Ch[RBS_MAXS][RBS_MAXS];
-        for (int st = 0; st < s; ++st) for (int j = 0; j < st; ++j) Ch[st][j] = tab.C[st][j] / h;
+        for (int st = 0; st < s; ++st) for (int j = 0; j < st; ++j) Ch[st][j] = tab->C[st][j] / h;
         for (int st = 0; st < s; ++st) {
             if (st == 0) memcpy(fs, f0, sizeof fs);
-            else if (tab.newf[st]) {
+            else if (tab->newf[st]) {
                 for (int i = 0; i < RBS_N; ++i) {
                     double v = x[i];
-                    for (int j = 0; j < st; ++j) v += tab.A[st][j] * K[j][i];
+                    for (int j = 0; j < st; ++j) v += tab->A[st][j] * K[j][i];
                     yi[i] = v;
                 }
-                rbs_f(&c, t + tab.al[st] * h, yi, fs);
+                rbs_f(&c, t + tab->al[st] * h, yi, fs);
             }
             for (int i = 0; i < RBS_N; ++i) {
                 double v = fs[i];
                 for (int j = 0; j < st; ++j) v += Ch[st][j] * K[j][i];
-                if (non_auto) v += h * tab.ga[st] * ft[i];
+                if (non_auto) v += h * tab->ga[st] * ft[i];
                 K[st][i] = v;
             }
             rbs_solve(J, g, G, piv, dinv, K[st]);
         }
         double e2 = 0.0;
         for (int i = 0; i < RBS_N; ++i) {
-            double v = x[i], e = 0.0;
-            for (int j = 0; j < s; ++j) { v += tab.M[j] * K[j][i]; e += tab.E[j] * K[j][i]; }
+            double v = x[i], err = 0.0;
+            for (int j = 0; j < s; ++j) { v += tab->M[j] * K[j][i]; err += tab->E[j] * K[j][i]; }
             y1[i] = v;
             double sc = atol[i] + rtol * fmax(fabs(x[i]), fabs(v));
-            e2 += (e / sc) * (e / sc);
+            e2 += (err / sc) * (err / sc);
         }
         double en = sqrt(e2 / RBS_N);
         if (!isfinite(en)) en = 1e10;
-        double fac = en > 0.0 ? 0.9 * pow(en, -1.0 / tab.elo) : 6.0;
+        double fac = en > 0.0 ? 0.9 * pow(en, -1.0 / tab->elo) : 6.0;
         fac = fac < 0.2 ? 0.2 : (fac > 6.0 ? 6.0 : fac);
         if (en <= 1.0) {
             double t1 = (h >= rem) ? t_end : t + h;
@@ -293,10 +318,15 @@ int rbs_ros_chunks(int method, double* io, double* x, const double* ends, int n_
             memcpy(x, y1, sizeof y1);
             memcpy(f0, f1, sizeof f1);
             t = t1;
-            acc++; jac_age++;
+            acc++; jac_age++; geo_age++;
             if (reject_last && fac > 1.0) fac = 1.0;
             reject_last = 0;
-            h *= fac;
+            if (w) {
+                if (fac >= 1.0 && fac <= 1.2) fac = 1.0;  /* keep the step, and its factorisation */
+                h = (h < h_want && fac >= 1.0) ? fmax(h * fac, h_want) : h * fac;
+            } else {
+                h *= fac;
+            }
         } else {
             rej++;
             reject_last = 1;
@@ -317,22 +347,45 @@ int rbs_ros_chunks(int method, double* io, double* x, const double* ends, int n_
         if (bad) { status = 2; io[2] = ts[k]; break; }
         n_ok++;
     }
-    if (status == 1 || status == 2) { /* state at the failure stays in xs[n_ok] */ }
-    else if (status != 0) io[2] = t;
-    io[0] = t; io[1] = h; io[3] = k_chunk;  /* io has 4 entries here (3 for rbs_ros) */
+    if (status != 0 && status != 1 && status != 2) io[2] = t;  /* 1, 2: the state at the failure in xs[n_ok] */
+    io[0] = t; io[1] = h; io[3] = k_chunk;
     stats[0] += acc; stats[1] += rej; stats[2] += c.calls; stats[3] += njac; stats[4] += nlu;
     stats[5] = status; stats[6] = n_ok;
+    if (w) stats[7] += njac_m;
     return n_ok;
 }
 
-/* One chunk ending at t_end (io: 3 entries). */
+/* stats: [0] steps accepted, [1] rejected, [2] rhs calls, [3] (whole) Jacobians, [4] LU factorisations,
+ *        [5] status (0 ok, 1 not finite, 2 penetration, 3 step too small, 4 call budget), [6] samples written,
+ *        and for the W-method (method 2) [7] the momentum-only Jacobians (8 entries)
+ * io: [0] t (in/out), [1] h (in: proposed, out: next), [2] time of the failure, [3] out: the first sample
+ *     of the last chunk begun
+ * method: 0 RODAS4, 1 RODAS3, 2 ROS34PW2 (the W-method: a Jacobian serves up to max_jac_age accepted
+ * steps; the others ignore max_jac_age).
+ * The run goes through the chunks ending at ends[0..n_e-1] (increasing, the last one the end), landing
+ * on each end as if each chunk were a call of its own (the same steps); chunk e may spend budgets[e]
+ * rhs calls (over it: status 4; the chunk is to be integrated otherwise from the sample before io[3]).
+ * Samples at ts[0..n_s-1] (ts increasing, > t) are written to xs (n_s x N) and pr (n_s x NPR). */
+int rbs_ros_chunks(int method, double* io, double* x, const double* ends, int n_e, const double* u_tab, const double* u_t,
+                   int n_ut, const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol,
+                   double h_max, const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen,
+                   int n_pen, double max_pen, const long* budgets, int max_jac_age, long* stats, const double* P,
+                   const double* Tseg, int nT) {
+    rbs_tab tab;
+    if (rbs_tableau(method, &tab) != 0) return -1;
+    return rbs_run(&tab, method == RBS_ROS34PW2, max_jac_age, io, x, ends, n_e, u_tab, u_t, n_ut, ts, n_s, xs, pr,
+                   rtol, atol, h_max, cols, ncol, pat, geo_dep, pen, n_pen, max_pen, budgets, stats, P, Tseg, nT);
+}
+
+/* One chunk ending at t_end (io: 3 entries; method 0 or 1). */
 int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab, const double* u_t, int n_ut,
             const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,
             const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
             long budget, long* stats, const double* P, const double* Tseg, int nT) {
     double io4[4] = {io[0], io[1], io[2], 0.0};
+    if (method == RBS_ROS34PW2) return -1;  /* its stats need 8 entries: rbs_row */
     int n_ok = rbs_ros_chunks(method, io4, x, &t_end, 1, u_tab, u_t, n_ut, ts, n_s, xs, pr, rtol, atol, h_max, cols,
-                              ncol, pat, geo_dep, pen, n_pen, max_pen, &budget, stats, P, Tseg, nT);
+                              ncol, pat, geo_dep, pen, n_pen, max_pen, &budget, 1, stats, P, Tseg, nT);
     io[0] = io4[0]; io[1] = io4[1]; io[2] = io4[2];
     return n_ok;
 }
