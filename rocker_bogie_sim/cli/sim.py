@@ -27,8 +27,9 @@ from ..physics.scenario import Scenario, load_scenario, scenario_names
 from ..physics.simulate import (
     COLUMNS,
     DEFAULT_METHOD,
-    MAX_STEP_S,
     METHODS,
+    RUN_MAX_STEP_S,
+    RUN_RTOL,
     Stepper,
     motion_summary,
     run_offline,
@@ -52,6 +53,9 @@ def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None
     sim.add_argument("--method", choices=METHODS, default=None,
                      help=f"offline integrator (default: {DEFAULT_METHOD} in C, lsoda without a C compiler; "
                           "lsoda is scipy's solve_ivp, the reference)")
+    sim.add_argument("--rtol", type=finite, default=RUN_RTOL, metavar="R",
+                     help=f"the integrator's relative tolerance, its absolute ones scaled with it "
+                          f"(default {RUN_RTOL:g}; 1e-6 for the reference accuracy, docs/benchmarks.md)")
     sim.add_argument("--bag", action="store_true",
                      help="also write DIR/bag: the plant's topics from this run, as the recorder writes them")
     sim.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="storage of --bag (mcap)")
@@ -88,8 +92,10 @@ def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None
                         description="Real-time factor (simulated s per wall s, measured in this run) of the "
                                     "offline simulation of each scenario and of the fixed-step stepper at 1 kHz.")
     be.add_argument("--stepper-seconds", type=finite, default=5.0, metavar="S", help="stepper run length (s)")
-    be.add_argument("--max-step", type=finite, default=MAX_STEP_S, metavar="S",
-                    help=f"longest integrator step (s; default {MAX_STEP_S}, as the simulate command)")
+    be.add_argument("--max-step", type=finite, default=RUN_MAX_STEP_S, metavar="S",
+                    help=f"longest integrator step (s; default {RUN_MAX_STEP_S}, as the simulate command)")
+    be.add_argument("--rtol", type=finite, default=RUN_RTOL, metavar="R",
+                    help=f"relative tolerance (default {RUN_RTOL:g}, as the simulate command)")
     be.add_argument("--repeat", type=int, default=3, metavar="N",
                     help="runs of the C integrator per scenario; the best is reported (default 3)")
     be.add_argument("--model", choices=("planar", "spatial"), default="planar",
@@ -179,7 +185,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                                   rate_hz=args.control_rate, oracle=args.oracle, progress=progress)
         else:
             res = run_offline(params, sc.terrain, sc.voltage_v, sc.duration_s, x_rear_m=sc.x_rear_m,
-                              progress=progress, model=model, method=args.method)
+                              progress=progress, model=model, method=args.method, rtol=args.rtol,
+                              max_step_s=RUN_MAX_STEP_S)
     finally:
         bar.close()
     wall = time.perf_counter() - wall
@@ -306,7 +313,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     flat_model = build_model(params, parse_terrain("flat"))
     methods = [DEFAULT_METHOD, "lsoda"] if flat_model.native is not None else ["lsoda"]
     repeat = args.repeat
-    print(f"offline simulation, rtol 1e-6, atol 1e-9 (momenta 1e-7 in C), max step {1e3 * args.max_step:g} ms, "
+    print(f"offline simulation, rtol {args.rtol:g}, atol {args.rtol * 1e-3:g} (momenta {args.rtol * 1e-1:g} in C), "
+          f"max step {1e3 * args.max_step:g} ms, "
           f"{flat_model.engine} right-hand side; "
           f"real-time factor = simulated s / wall s (and / CPU s of the thread), best of {repeat} (lsoda: 1) runs, "
           "model built and start state settled beforehand:")
@@ -321,7 +329,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
             for _ in range(repeat if method != "lsoda" else 1):
                 t0, c0 = time.perf_counter(), time.thread_time()
                 res = run_offline(params, sc.terrain, sc.voltage_v, sc.duration_s, model=model, method=method,
-                                  x0=x0, max_step_s=args.max_step)
+                                  x0=x0, max_step_s=args.max_step, rtol=args.rtol)
                 wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.thread_time() - c0)
             sim = float(res.traj["t"][-1])
             label = method if method == "lsoda" else f"{method} (C)"

@@ -31,7 +31,7 @@ from ..errors import RockerBogieError
 from .climb import WHEEL_KEYS, climb
 from .motor import wheel_speed_closed_form
 from .params import WHEELS, RoverParams
-from .simulate import held_wheel, run_offline, stall_time
+from .simulate import RUN_MAX_STEP_S, RUN_RTOL, held_wheel, run_offline, stall_time
 from .terrain import Terrain, ditch, step
 
 KINDS = ("step", "ditch")
@@ -107,7 +107,8 @@ def run_cell(params: RoverParams, kind: str, height_m: float, friction: float, v
     p = dataclasses.replace(params, ground=dataclasses.replace(params.ground, friction_coefficient=friction))
     terrain, goal_x = obstacle(kind, height_m, p, width_m)
     duration = run_duration_s(p, voltage_v, goal_x + 0.05)
-    res = run_offline(p, terrain, voltage_v, duration, x_rear_m=0.0, sample_hz=100.0)
+    res = run_offline(p, terrain, voltage_v, duration, x_rear_m=0.0, sample_hz=100.0, rtol=RUN_RTOL,
+                      max_step_s=RUN_MAX_STEP_S)
     tr = res.traj
     x_c = float(tr["x_C"][-1])
     dist = float(tr["x_G"][-1] - tr["x_G"][0])

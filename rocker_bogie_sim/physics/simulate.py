@@ -38,16 +38,27 @@ METHODS = (*NATIVE_METHODS, "lsoda")
 """Offline methods: the C Rosenbrock methods and scipy's LSODA (the reference)."""
 DEFAULT_METHOD = "rodas4"
 ATOL = 1e-9
-"""Absolute tolerance of the displacements (m, rad) and the inductor fluxes (Wb)."""
+"""Absolute tolerance of the displacements (m, rad) and the inductor fluxes (Wb), at rtol 1e-6."""
 MOMENTUM_ATOL = 1e-7
-"""Absolute tolerance of the mechanical momenta (N s, N m s) in the C integrator: 1e-7 N m s on the
-0.02 kg m^2 bogie is 5e-6 rad/s. At 1e-9 the error control chases the bogie's rattle against a
+"""Absolute tolerance of the mechanical momenta (N s, N m s) in the C integrator at rtol 1e-6: 1e-7 N m s
+on the 0.02 kg m^2 bogie is 5e-6 rad/s. At 1e-9 the error control chases the bogie's rattle against a
 wall in the ditch (0.1-1 ms steps); the results agree with LSODA at 1e-9 either way (tests)."""
+ATOL_RTOL = 1e-6
+"""The rtol at which :data:`ATOL` and :data:`MOMENTUM_ATOL` hold; the C integrator scales them with rtol."""
+RUN_RTOL = 1e-4
+"""The relative tolerance of the whole runs (``simulate``, sweeps, climb maps), its absolute ones scaled
+with it (1e-7 m, 1e-5 N s): against RODAS4 at rtol 1e-9 the sweep metrics of 25 step and ditch runs
+agree within 2e-6 (distance), 2e-5 (energy per metre) and 1.2e-3 (peak current), with the same
+crossings, stalls and stalled wheels (docs/benchmarks.md, scripts/bench_accuracy.py)."""
+RUN_MAX_STEP_S = 0.05
+"""The whole runs' longest step (s): 8 mm of travel at 0.16 m/s."""
 
 
-def state_atol(model: RoverModel) -> np.ndarray:
-    """Per-state absolute tolerance: MOMENTUM_ATOL for the mechanical momenta, ATOL for the rest."""
-    return np.array([MOMENTUM_ATOL if s.startswith("p_I_") and not s.startswith("p_I_L") else ATOL
+def state_atol(model: RoverModel, rtol: float = ATOL_RTOL) -> np.ndarray:
+    """Per-state absolute tolerance: MOMENTUM_ATOL for the mechanical momenta, ATOL for the rest, both
+    scaled by rtol / ATOL_RTOL."""
+    scale = rtol / ATOL_RTOL
+    return np.array([scale * (MOMENTUM_ATOL if s.startswith("p_I_") and not s.startswith("p_I_L") else ATOL)
                      for s in model.states])
 MAX_STEP_S = 0.02
 MAX_JAC_AGE = 30
@@ -239,7 +250,7 @@ def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float]
                 duration_s: float, x_rear_m: float = 0.0, sample_hz: float = 200.0, rtol: float = 1e-6,
                 progress: Callable[[float], None] | None = None, model: RoverModel | None = None,
                 method: str | None = None, x0: np.ndarray | None = None,
-                max_step_s: float = MAX_STEP_S) -> RunResult:
+                max_step_s: float = MAX_STEP_S, with_events: bool = True) -> RunResult:
     """Simulate with an adaptive stiff integrator and sample the result at ``sample_hz``.
 
     ``voltage`` is a constant (V, every motor) or a function of t giving (u_A, u_B, u_C);
@@ -251,12 +262,15 @@ def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float]
     stops the run; the samples up to it are kept and the message is in ``error``. So does a
     physically impossible state or the terrain's end (:mod:`.guards`, checked on the samples
     after each chunk, or every 2 s with the C integrator); the samples are kept up to and
-    including the first one that fails.
+    including the first one that fails. ``with_events`` False leaves out the contact events (C
+    integrator; a run whose events nobody reads, as a sweep's), the guards' stop events kept.
     """
     if not (math.isfinite(duration_s) and 0.0 < duration_s <= 600.0):
         raise RockerBogieError(f"duration {duration_s} s is out of range: use 0 < duration <= 600")
     if not (math.isfinite(sample_hz) and 0.0 < sample_hz and duration_s * sample_hz <= 1e6):
         raise RockerBogieError(f"sample rate {sample_hz} Hz is out of range: use 0 < rate, at most 1e6 samples")
+    if not (math.isfinite(rtol) and 1e-12 <= rtol <= 0.1):
+        raise RockerBogieError(f"relative tolerance {rtol} is out of range: use 1e-12 <= rtol <= 0.1")
     model = model or build_model(params, terrain)
     if method is None:
         method = DEFAULT_METHOD if model.native is not None else "lsoda"
@@ -278,12 +292,13 @@ def run_offline(params: RoverParams, terrain: Terrain, voltage: Callable[[float]
         raise RockerBogieError(f"max step {max_step_s} s is out of range: use 0 < max step <= 1")
     if method == "lsoda":
         return _run_lsoda(model, volts, x0, duration_s, sample_hz, rtol, progress, max_step_s)
-    return _run_native(model, volts, const, x0, duration_s, sample_hz, rtol, progress, method, max_step_s)
+    return _run_native(model, volts, const, x0, duration_s, sample_hz, rtol, progress, method, max_step_s,
+                       with_events)
 
 
 def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: np.ndarray | None, x0: np.ndarray,
                 duration_s: float, sample_hz: float, rtol: float, progress: Callable[[float], None] | None,
-                method: str, max_step_s: float) -> RunResult:
+                method: str, max_step_s: float, with_events: bool = True) -> RunResult:
     """The run with the C Rosenbrock integrator, one call per chunk of :data:`CHUNK_S`."""
     native = model.native
     assert native is not None
@@ -309,7 +324,7 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
     code = NATIVE_METHODS[method]
     io = np.zeros(4)
     stats = np.zeros(8, dtype=np.int64)  # [7]: the W-method's momentum-only Jacobians
-    atol = state_atol(model)
+    atol = state_atol(model, rtol)
     x = np.array(x0, dtype=float)
     per_chunk = max(1, round(CHUNK_S * sample_hz))
     # The chunks' ends (sample indices) and call budgets. One C call runs the chunks up to the next
@@ -374,7 +389,8 @@ def _run_native(model: RoverModel, volts: Callable[[float], np.ndarray], const: 
     m = k + 1
     traj, extra = result_tables(model, ts[:m], xs[:m].T, pr[:m])
     return RunResult(traj=traj, extra=extra, error=error, rhs_calls=int(stats[2]) + extra_calls,
-                     events=detect_events(traj, extra) + stop_events, fallback_chunks=fallback, method=method,
+                     events=(detect_events(traj, extra) if with_events else []) + stop_events,
+                     fallback_chunks=fallback, method=method,
                      steps=int(stats[0]), rejected=int(stats[1]), jacobians=int(stats[3]))
 
 

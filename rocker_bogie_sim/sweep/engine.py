@@ -73,8 +73,9 @@ class Store:
             except (OSError, ValueError):
                 old = None
             if old != spec.digest:
-                raise SweepError(f"--out {out} holds another sweep (spec digest {old}, this one {spec.digest}): "
-                                 "use another folder")
+                raise SweepError(f"--out {out} holds the rows of another sweep (spec digest {old}, this one "
+                                 f"{spec.digest}: another SPEC, or one run by a version with other integrator "
+                                 f"settings); give another --out, or delete {out} to run this sweep there anew")
         self.parts.mkdir(parents=True, exist_ok=True)
         ident.write_text(json.dumps({"digest": spec.digest}) + "\n")
 

@@ -72,7 +72,7 @@ def _failed(error: str) -> dict[str, Any]:
 def run_point(base: Base, point: Mapping[str, float]) -> dict[str, Any]:
     """The metrics of one run (the keys of :data:`.spec.METRICS`)."""
     from ..physics.rover_model import build_model
-    from ..physics.simulate import held_wheel, run_offline, stall_time
+    from ..physics.simulate import RUN_MAX_STEP_S, RUN_RTOL, held_wheel, run_offline, stall_time
 
     try:
         if base.model == "spatial":
@@ -84,7 +84,7 @@ def run_point(base: Base, point: Mapping[str, float]) -> dict[str, Any]:
             model = build_model(params, terrain)
             drive = CONTROL_LAWS[base.control](params, point, voltage)
             res = run_offline(params, terrain, drive, duration, x_rear_m=base.x_rear_m, sample_hz=base.sample_hz,
-                              model=model)
+                              model=model, rtol=RUN_RTOL, max_step_s=RUN_MAX_STEP_S, with_events=False)
             tr, ex, error = res.traj, res.extra, res.error
             t = tr["t"]
             u = np.array([drive(float(tk)) for tk in t]) if callable(drive) else np.full((len(t), 3), float(drive))
@@ -164,7 +164,8 @@ def _spatial_model(params3d: Any, terrain_spec: str) -> Any:
 
 
 def _run_spatial(base: Base, point: Mapping[str, float]) -> dict[str, Any]:
-    """The 3D rover (its planar half the point's rover) driven open loop on the terrain's 2.5D form."""
+    """The 3D rover (its planar half the point's rover) on the terrain's 2.5D form, driven open loop or by
+    the six wheel speed loops (``control: speed``, straight ahead at the point's or the SPEC's speed)."""
     import dataclasses
 
     from ..physics.simulate import stall_time
@@ -187,9 +188,19 @@ def _run_spatial(base: Base, point: Mapping[str, float]) -> dict[str, Any]:
     model = _spatial_model(p3, spec)
     if model.native is None:
         raise RockerBogieError("model spatial needs the C engine: no C compiler works")
-    run = run_spatial(model, inputs3d(voltage), duration, start_state3d(model, base.x_rear_m),
-                      sample_hz=base.sample_hz)
     wheels = list(WHEELS3D)
+    x0 = start_state3d(model, base.x_rear_m)
+    if base.control == "speed":  # six wheel PI loops towards the straight drive's speed, at the control rate
+        from ..control.offline import DEFAULT_RATE_HZ
+        from ..control.offline3d import run_speed_control3d
+        from ..physics.spatial.steering import corner_steering
+
+        cmd = corner_steering(p3, point.get("speed_m_s", base.speed_m_s), 0.0)
+        run, volts = run_speed_control3d(model, cmd.wheel_speed_rad_s, {}, duration, x0, DEFAULT_RATE_HZ,
+                                         base.voltage_limit_v)
+    else:
+        run = run_spatial(model, inputs3d(voltage), duration, x0, sample_hz=base.sample_hz)
+        volts = np.full((len(run.t), len(wheels)), float(voltage))
     current = np.array([run.state(f"p_I_L{w}") / params.motor.inductance_h for w in wheels]).T
     slip = np.array([np.hypot(run.probe(f"slip_l_{w}"), run.probe(f"slip_t_{w}")) for w in wheels]).T
     normal = np.array([run.probe(f"N_{w}") for w in wheels]).T
@@ -198,8 +209,7 @@ def _run_spatial(base: Base, point: Mapping[str, float]) -> dict[str, Any]:
     rear = [w for w in wheels if w.startswith("C")]
     x_rear = min(float(run.probe(f"cx_{w}")[-1]) for w in rear) if rear else float("-inf")
     crossed = (x_rear > goal) if goal is not None else (st is None and not run.error)
-    return _metrics(run.t, tr["x_G"], np.full((len(run.t), len(wheels)), float(voltage)), current, slip, normal,
-                    bool(crossed), st, None, x_rear, run.error)
+    return _metrics(run.t, tr["x_G"], volts, current, slip, normal, bool(crossed), st, None, x_rear, run.error)
 
 
 def worker_name() -> str:

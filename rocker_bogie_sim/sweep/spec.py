@@ -4,7 +4,7 @@ Every problem (an unknown field, an empty range, a value out of its range, a geo
 close at some point of the design) is one line naming the field, raised as :class:`SweepError`
 before any run starts. The fields (docs/sweep.md has an example of each)::
 
-    model: planar              # planar, or spatial (the 3D rover, open loop; not stalled_wheel)
+    model: planar              # planar, or spatial (the 3D rover, open or speed; not stalled_wheel)
     control: open              # open = a constant voltage on every motor; or a closed-loop law of
                                # control/laws.py (speed, coordinated, traction, climb, feedforward:
                                # its open law) at speed_m_s (default 0.16) with the clamp
@@ -49,6 +49,8 @@ from ..physics.loader import clip, load_yaml, show
 from ..physics.params import RANGES, default_config_path, params_from_dict
 from .laws import CLOSED_LOOP_LAWS, law_names
 
+SPATIAL_LAWS = ("open", "speed")
+"""The control laws of model spatial: open loop, or the six wheel speed loops (control.offline3d)."""
 MODELS = ("planar", "spatial")
 """Model structures a sweep can run: the planar rover, or the 3D one (physics.spatial, config/rover3d.yaml,
 its planar half from the SPEC's rover) driven open loop on the 2.5D extrusion of the terrain."""
@@ -256,8 +258,9 @@ def parse_spec(tree: Any, folder: Path) -> SweepSpec:
     control = tree.get("control", "open")
     if control not in law_names():
         raise SweepError(f"unknown control law {show(control)}; allowed: {', '.join(law_names())}")
-    if model == "spatial" and control != "open":
-        raise SweepError(f"control law {control} is planar only: model spatial drives open loop (control: open)")
+    if model == "spatial" and control not in SPATIAL_LAWS:
+        raise SweepError(f"control law {control} is planar only: model spatial drives {' or '.join(SPATIAL_LAWS)} "
+                         "(control: open or speed)")
     config = tree.get("config")
     if config is not None and not isinstance(config, str):
         raise SweepError(f"field 'config' must be a path (text), got {show(config)}")
@@ -318,6 +321,8 @@ def parse_spec(tree: Any, folder: Path) -> SweepSpec:
                 speed_m_s=_num(tree.get("speed_m_s", 0.16), "field 'speed_m_s'", 0.01, 2.0),
                 voltage_limit_v=_num(tree.get("voltage_limit_v", 24.0), "field 'voltage_limit_v'", 0.1, 48.0),
                 oracle=_flag(tree.get("oracle", False), "field 'oracle'"))
+    if model == "spatial" and "oracle" in tree:
+        raise SweepError("field 'oracle' is planar only: model spatial's speed loops read the wheel encoders")
     for name in ("speed_m_s", "voltage_limit_v", "oracle"):
         if name in tree and control not in CLOSED_LOOP_LAWS:
             raise SweepError(f"field '{name}' is for a closed-loop control law ({', '.join(CLOSED_LOOP_LAWS)}), "
@@ -370,8 +375,12 @@ def parse_spec(tree: Any, folder: Path) -> SweepSpec:
             raise SweepError(f"metric {m} is not available with model spatial ({SPATIAL_METRICS_MISSING[m]}): "
                              "leave it out of 'metrics'")
     keep = tuple(dict.fromkeys([*metrics, "error"]))
+    from ..physics.simulate import DEFAULT_METHOD, RUN_MAX_STEP_S, RUN_RTOL
+
+    # The integrator's settings are part of the identity: rows of other settings are other results.
     normal = {"base": {**{k: v for k, v in base.__dict__.items() if k != "terrain"}, "terrain": terrain.__dict__},
-              "axes": [a.__dict__ for a in axes], "design": design, "n": n, "seed": seed, "metrics": keep}
+              "axes": [a.__dict__ for a in axes], "design": design, "n": n, "seed": seed, "metrics": keep,
+              "integrator": [DEFAULT_METHOD, RUN_RTOL, RUN_MAX_STEP_S]}
     digest = hashlib.sha256(json.dumps(normal, sort_keys=True, default=str).encode()).hexdigest()[:16]
     spec = SweepSpec(base=base, axes=axes, design=design, n=n, seed=seed, metrics=keep, digest=digest)
     check_points(spec, spec.points())

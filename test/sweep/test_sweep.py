@@ -331,6 +331,8 @@ def test_a_closed_loop_law_drives_the_runs_at_the_commanded_speed(tmp_path):
      "axes: {friction: {values: [0.5]}}\n", "metric stalled_wheel is not available with model spatial"),
     ("model: spatial\ncontrol: traction\nterrain: {kind: flat}\nduration_s: 1\naxes: {friction: {values: [0.5]}}\n",
      "control law traction is planar only"),
+    ("model: spatial\ncontrol: speed\noracle: true\nterrain: {kind: flat}\nduration_s: 1\n"
+     "axes: {friction: {values: [0.5]}}\n", "field 'oracle' is planar only"),
     ("control: open\nterrain: {kind: flat}\nduration_s: 1\naxes: {speed_m_s: {values: [0.1]}}\n",
      "axis 'speed_m_s' needs a closed-loop control law"),
     ("control: speed\nterrain: {kind: flat}\nduration_s: 1\naxes: {voltage_v: {values: [8]}}\n",
@@ -354,6 +356,33 @@ def test_the_spatial_model_runs_a_small_sweep(tmp_path):
     low, high = Store(tmp_path / "out", spec).merged().to_pylist()
     assert 0.0 < low["distance_m"] < high["distance_m"]  # more voltage, farther
     assert low["min_normal_force_n"] > 0.0 and "stalled_wheel" not in low
+
+
+def test_a_folder_of_another_sweep_is_refused_naming_it_and_the_way_on(tmp_path):
+    from rocker_bogie_sim.sweep.engine import Store
+
+    one = load_spec(write_spec(tmp_path, "terrain: {kind: flat}\nduration_s: 1\naxes: {friction: {values: [0.5]}}\n"))
+    other = load_spec(write_spec(tmp_path, "terrain: {kind: flat}\nduration_s: 1\naxes: {friction: {values: [0.6]}}\n"))
+    out = tmp_path / "out"
+    Store(out, one)
+    Store(out, one)  # the same sweep resumes there
+    with pytest.raises(SweepError) as err:
+        Store(out, other)
+    message = str(err.value)
+    assert "\n" not in message and f"--out {out} holds the rows of another sweep" in message
+    assert f"give another --out, or delete {out}" in message and one.digest in message and other.digest in message
+
+
+def test_the_spatial_model_sweeps_the_speed_law(tmp_path):
+    """model: spatial, control: speed: the six wheel speed loops drive each run towards its speed_m_s."""
+    text = ("model: spatial\ncontrol: speed\nterrain: {kind: flat}\nduration_s: 1.5\n"
+            "axes: {speed_m_s: {values: [0.08, 0.16]}}\n")
+    spec = load_spec(write_spec(tmp_path, text))
+    slow, fast = run_batch(spec.base, list(enumerate(spec.points())))
+    for row, target in ((slow, 0.08), (fast, 0.16)):
+        assert row["error"] == "" and 0.6 * target < row["mean_speed_m_s"] < 1.05 * target, row
+        assert row["energy_per_m_j"] > 0.0 and not row["stalled"]
+    assert fast["distance_m"] > 1.6 * slow["distance_m"]
 
 
 def test_every_sweep_preset_loads():

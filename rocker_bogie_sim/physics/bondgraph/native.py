@@ -239,7 +239,13 @@ def geometry_dependencies(ordered: list[Assign], states: list[str], inputs: list
 
 
 def compiler() -> str | None:
-    return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    """``$CC``, else ``cc`` or ``gcc`` on ``$PATH`` (looked up once per value of ``PATH``)."""
+    return os.environ.get("CC") or _on_path(os.environ.get("PATH", os.defpath))
+
+
+@functools.lru_cache(maxsize=8)
+def _on_path(path: str) -> str | None:
+    return shutil.which("cc", path=path) or shutil.which("gcc", path=path)
 
 
 CACHE_MAX_MB = 256.0

@@ -377,15 +377,19 @@ int rbs_ros_chunks(int method, double* io, double* x, const double* ends, int n_
                    rtol, atol, h_max, cols, ncol, pat, geo_dep, pen, n_pen, max_pen, budgets, stats, P, Tseg, nT);
 }
 
-/* One chunk ending at t_end (io: 3 entries; method 0 or 1). */
+/* One chunk ending at t_end (io: 3 entries; stats: 7). Method 2 takes a new Jacobian at every step here,
+ * as the others (rbs_row keeps one across steps). */
 int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab, const double* u_t, int n_ut,
             const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,
             const int* cols, int ncol, const int* pat, const int* geo_dep, const int* pen, int n_pen, double max_pen,
             long budget, long* stats, const double* P, const double* Tseg, int nT) {
     double io4[4] = {io[0], io[1], io[2], 0.0};
-    if (method == RBS_ROS34PW2) return -1;  /* its stats need 8 entries: rbs_row */
+    long st8[8];
+    for (int i = 0; i < 7; ++i) st8[i] = stats[i];
+    st8[7] = 0;
     int n_ok = rbs_ros_chunks(method, io4, x, &t_end, 1, u_tab, u_t, n_ut, ts, n_s, xs, pr, rtol, atol, h_max, cols,
-                              ncol, pat, geo_dep, pen, n_pen, max_pen, &budget, 1, stats, P, Tseg, nT);
+                              ncol, pat, geo_dep, pen, n_pen, max_pen, &budget, 1, st8, P, Tseg, nT);
+    for (int i = 0; i < 7; ++i) stats[i] = st8[i];
     io[0] = io4[0]; io[1] = io4[1]; io[2] = io4[2];
     return n_ok;
 }
