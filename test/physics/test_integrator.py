@@ -24,6 +24,9 @@ from rocker_bogie_sim.physics.rover_model import build_model
 from rocker_bogie_sim.physics.scenario import load_scenario, scenario_names
 from rocker_bogie_sim.physics.simulate import (
     DEFAULT_METHOD,
+    MAX_STEP_S,
+    RUN_MAX_STEP_S,
+    RUN_RTOL,
     _debounced,
     _debounced_reference,
     run_offline,
@@ -103,13 +106,17 @@ def test_linear_stiff_motor_follows_its_closed_form(method):
     assert errors[1] < errors[0] / 5
 
 
-def test_rover_motor_steady_state_matches_the_closed_form_with_rodas4():
+@pytest.mark.parametrize(("method", "rtol", "max_step_s"), [("rodas4", 1e-6, MAX_STEP_S),
+                                                          ("rodas4", RUN_RTOL, RUN_MAX_STEP_S),
+                                                          ("ros34pw2", 1e-6, MAX_STEP_S)])
+def test_rover_motor_steady_state_matches_the_closed_form(method, rtol, max_step_s):
+    """With the reference settings, the whole runs' (simulate, sweeps) and the W-method."""
     from rocker_bogie_sim.physics.motor import wheel_speed_closed_form
     from rocker_bogie_sim.physics.settle import settle
     from rocker_bogie_sim.physics.statics import solve_statics
 
-    r = run_offline(PARAMS, flat(), V, 2.0, method="rodas4")
-    assert r.method == "rodas4" and not r.error and r.steps > 0
+    r = run_offline(PARAMS, flat(), V, 2.0, method=method, rtol=rtol, max_step_s=max_step_s)
+    assert r.method == method and not r.error and r.steps > 0
     statics = solve_statics(PARAMS, settle(PARAMS, flat(), 0.0))
     for w in WHEELS:
         load = PARAMS.ground.rolling_resistance * PARAMS.wheel_radius_m * statics.normal_n[w]
@@ -136,14 +143,21 @@ def scenario_runs():
         sc = load_scenario(name)
         model = build_model(PARAMS, sc.terrain)
         x0 = start_state(model, sc.x_rear_m)
-        out[name] = tuple(run_offline(PARAMS, sc.terrain, sc.voltage_v, sc.duration_s, model=model, method=m, x0=x0)
-                          for m in ("rodas4", "lsoda"))
+        out[name] = (*(run_offline(PARAMS, sc.terrain, sc.voltage_v, sc.duration_s, model=model, method=m, x0=x0)
+                       for m in ("rodas4", "lsoda")),
+                     run_offline(PARAMS, sc.terrain, sc.voltage_v, sc.duration_s, model=model, x0=x0, rtol=RUN_RTOL,
+                                 max_step_s=RUN_MAX_STEP_S))
     return out
 
 
+@pytest.mark.parametrize("whole_run", [False, True], ids=["rtol1e-6", "whole-run-settings"])
 @pytest.mark.parametrize("name", scenario_names())
-def test_rodas4_agrees_with_lsoda_on_each_scenario(scenario_runs, name):
-    fast, ref = scenario_runs[name]
+def test_rodas4_agrees_with_lsoda_on_each_scenario(scenario_runs, name, whole_run):
+    """At the reference tolerance and at the whole runs' (simulate, sweeps: rtol 1e-4, 50 ms steps)."""
+    fast, ref, run = scenario_runs[name]
+    if whole_run:
+        fast = run
+        assert fast.rhs_calls < scenario_runs[name][0].rhs_calls / 2  # what the looser tolerance buys
     assert not fast.error and not ref.error
     assert fast.fallback_chunks == 0
     assert np.allclose(fast.traj["t"], ref.traj["t"], rtol=0.0, atol=1e-9)
@@ -261,3 +275,25 @@ def test_rosenbrock_w_method_follows_the_closed_form_with_one_jacobian_for_many_
         errors.append(float(np.max(np.abs(xs - exact[1:]) / scale)))
     assert errors[0] < 1e-3
     assert errors[1] < errors[0] / 5
+
+
+def test_a_tolerance_out_of_range_is_refused_in_one_line():
+    from rocker_bogie_sim.errors import RockerBogieError
+
+    for rtol in (0.0, -1e-4, 0.5, math.nan):
+        with pytest.raises(RockerBogieError, match=f"relative tolerance {rtol} is out of range"):
+            run_offline(PARAMS, flat(), V, 0.1, rtol=rtol)
+
+
+def test_the_w_method_agrees_with_rodas4_on_the_step():
+    """ROS34PW2 (a Jacobian kept for up to 30 steps) on the planar step climb: the trajectory and the
+    events as RODAS4's, with fewer rhs calls."""
+    sc = load_scenario("step")
+    model = build_model(PARAMS, sc.terrain)
+    x0 = start_state(model, sc.x_rear_m)
+    a, w = (run_offline(PARAMS, sc.terrain, sc.voltage_v, sc.duration_s, model=model, method=m, x0=x0)
+            for m in ("rodas4", "ros34pw2"))
+    assert not a.error and not w.error and w.method == "ros34pw2"
+    assert np.max(np.abs(a.traj["x_G"] - w.traj["x_G"])) < 1e-5
+    assert [(e["wheel"], e["what"]) for e in a.events] == [(e["wheel"], e["what"]) for e in w.events]
+    assert w.rhs_calls < a.rhs_calls and w.jacobians < a.jacobians / 5
