@@ -7,7 +7,8 @@ seeded profiles at mu 0.5), each configuration of the C integrator (method, rtol
 a reference, RODAS4 at rtol 1e-9 (absolute tolerances scaled with rtol, as every run's):
 
 - the cost per run: accepted steps, rejected steps, rhs calls, Jacobians (deterministic counts), and the
-  integrator's wall time (best of ``--repeat``; other work on the machine raises it);
+  wall time of ``run_offline`` (the start state, the integration and its tables; best of ``--repeat``;
+  other work on the machine raises it);
 - the accuracy of the sweep row's metrics: how many rows differ in crossed, stalled, the stalled wheel
   or error, and the largest relative difference of distance, energy per metre, peak current, peak slip
   and min normal force, and of the stall time (s).
@@ -123,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
             n = len(pts)
             print(f"  {method:<8} rtol {rtol:.0e}, max step {h_max * 1e3:g} ms: {c[0] / n:6.0f} steps, "
                   f"{c[1] / n:5.0f} rejected, {c[2] / n:7.0f} rhs calls, {c[3] / n:6.0f} Jacobians, "
-                  f"{wall / n * 1e3:6.2f} ms integrating | rows differing in a flag: {flags}; largest difference: "
+                  f"{wall / n * 1e3:6.2f} ms in run_offline | rows differing in a flag: {flags}; largest difference: "
                   + ", ".join(f"{k} {v:.1e}" for k, v in diff.items()))
     print(f"load average at the end: {os.getloadavg()[0]:.1f} (other work on the machine raises the times; the "
           "counts do not depend on it)")
