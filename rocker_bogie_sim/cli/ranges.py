@@ -58,6 +58,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "--duration": Range(0.0, 600.0, lo_open=True, unit="s", symbol="S"),
         "--voltage": Range(-48.0, 48.0, unit="V", symbol="V"),
         "--friction": Range(0.0, 5.0, lo_open=True, symbol="MU"),
+        "--rtol": Range(1e-12, 0.1, symbol="R"),  # run_offline's bounds
         "--speed": Range(-2.0, 2.0, unit="m/s", symbol="M_S"),
         "--voltage-limit": Range(0.0, 48.0, lo_open=True, unit="V", symbol="V"),
         "--control-rate": Range(1.0, 1000.0, unit="Hz", symbol="HZ"),
@@ -82,6 +83,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "--stepper-seconds": Range(0.01, 600.0, unit="s", symbol="S"),  # ten 1 ms steps at least
         "--max-step": Range(0.0, 1.0, lo_open=True, unit="s", symbol="S"),
         "--repeat": Range(1, 100, integer=True, symbol="N"),
+        "--rtol": Range(1e-12, 0.1, symbol="R"),
     },
     "can-emulator": {  # checked as they are parsed (hal/can_cli.py's table); here for --help and --seed
         **{option: Range(lo, hi, integer=option in ("--bitrate", "--angle-sensor-id"))
