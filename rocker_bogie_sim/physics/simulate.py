@@ -48,7 +48,7 @@ ATOL_RTOL = 1e-6
 RUN_RTOL = 1e-4
 """The relative tolerance of the whole runs (``simulate``, sweeps, climb maps), its absolute ones scaled
 with it (1e-7 m, 1e-5 N s): against RODAS4 at rtol 1e-9 the sweep metrics of 25 step and ditch runs
-agree within 2e-6 (distance), 2e-5 (energy per metre) and 1.2e-3 (peak current), with the same
+agree within 2e-6 (distance), 2e-5 (energy per metre) and 5e-4 (peak current), with the same
 crossings, stalls and stalled wheels (docs/benchmarks.md, scripts/bench_accuracy.py)."""
 RUN_MAX_STEP_S = 0.05
 """The whole runs' longest step (s): 8 mm of travel at 0.16 m/s."""
