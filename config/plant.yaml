@@ -1,7 +1,7 @@
 # Parameters of the plant node: ros2 run rocker_bogie_sim plant --ros-args --params-file config/plant.yaml
 plant:
   ros__parameters:
-    model: "planar"               # planar | spatial (six wheels, corner steering; backend sim only)
+    model: "planar"               # planar | spatial (six wheels, corner steering; CAN ids in rover3d.yaml's can:)
     rover_config: ""              # '' = the installed config/rover.yaml (spatial: config/rover3d.yaml)
     backend: "sim"                # sim (bond-graph plant) | vesc | odrive | an entry point of rocker_bogie_sim.backends
     publish_rate_hz: 100.0

@@ -41,3 +41,14 @@ steering:
   position_gain_1_per_s: 20.0       # rate command = gain x angle error, clipped to the rate limit
   velocity_gain_nm_s_per_rad: 3.0   # torque = gain x (rate command - rate), clipped to the torque limit
   steer_inertia_kg_m2: 0.004        # wheel, motor and fork about the steering axis
+
+# The CAN controllers of the hardware backends (backend vesc | odrive with model spatial; the sim
+# backend ignores this section): one drive controller per wheel and one position-controlled
+# steering controller per corner, by wheel name; every id once. An ODrive node id is 0 ... 63.
+can:
+  drive_ids: {front_left: 1, front_right: 2, middle_left: 3, middle_right: 4, rear_left: 5, rear_right: 6}
+  steer_ids: {front_left: 7, front_right: 8, rear_left: 9, rear_right: 10}
+  # Steering motor turns per turn of the steering axis: the ODrive's encoder is on the motor, so
+  # Set_Input_Pos takes angle x gear / 2 pi turns. (The VESC's position PID reads an encoder on
+  # the steering axis itself, in degrees: this ratio does not enter its frames.)
+  steer_gear_ratio: 50.0

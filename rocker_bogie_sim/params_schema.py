@@ -87,7 +87,7 @@ CAN_PREFIX = "can."
 
 PLANT = _table(
     Option("model", "planar", "planar (three wheel pairs, drives straight) | spatial (six wheels, corner steering; "
-                              "backend sim only)", read_only=True),
+                              "CAN ids in rover3d.yaml's can:)", read_only=True),
     Option("rover_config", "", "rover YAML path ('' = the installed config/rover.yaml, spatial: config/rover3d.yaml)",
            read_only=True),
     Option("terrain", "flat", "terrain spec: flat | slope:angle=30,start=1.0 | step:height=0.1,start=1.0 | "

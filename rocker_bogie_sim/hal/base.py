@@ -25,11 +25,12 @@ from types import TracebackType
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from ..physics.params import WHEEL_ORDER
-from .errors import BackendFault, LifecycleError
+from .errors import BackendConfigError, BackendFault, LifecycleError
 
 if TYPE_CHECKING:
     from ..physics.params import RoverParams
     from ..physics.plant import Snapshot
+    from ..physics.spatial.params3d import Rover3DParams
     from ..physics.spatial.simplant3d import Snapshot3D
 
 N_WHEELS = 3
@@ -69,6 +70,9 @@ class Feedback:
     fault: str | None = None  # why the backend is in FAULT, else None
     snapshot: Snapshot | Snapshot3D | None = None  # the full simulated state (sim backends only)
     commanded_v: tuple[float, ...] = field(default=(0.0, 0.0, 0.0))  # the voltages actually applied (V)
+    steer_rad: tuple[float, ...] = ()  # hardware, model spatial: the measured steering angles (steered order)
+    steer_rate_rad_s: tuple[float, ...] = ()  # their rates (nan where the controller does not report one)
+    steer_command_rad: tuple[float, ...] = ()  # the steering commands in force (rad)
 
 
 class Backend(ABC):
@@ -84,6 +88,12 @@ class Backend(ABC):
     def from_options(cls, params: RoverParams, options: dict[str, Any]) -> Backend:
         """Build from the rover parameters and a plain dict of options; unknown or bad options
         raise BackendConfigError naming the option."""
+
+    @classmethod
+    def from_options3d(cls, params3d: Rover3DParams, options: dict[str, Any]) -> Backend:
+        """Build for the spatial rover (``model`` spatial: six drive wheels, the steering servos of
+        ``steered`` commanded by ``steer``). Optional: a backend without it refuses in one line."""
+        raise BackendConfigError(f"backend '{cls.name}' does not drive the spatial rover (model spatial)")
 
     def __init__(self) -> None:
         self._state = State.UNCONFIGURED

@@ -19,11 +19,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
 from abc import abstractmethod
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -31,7 +32,7 @@ import can
 
 from .. import params_schema as schema
 from . import can_angle
-from .base import N_WHEELS, WHEEL_ORDER, Backend, Feedback, State, WheelFeedback
+from .base import WHEEL_ORDER, Backend, Feedback, State, WheelFeedback
 from .can_bus import CAN_ERR_BUSOFF, open_bus
 from .can_frames import FrameError
 from .errors import BackendConfigError
@@ -47,6 +48,7 @@ ZERO_RESEND_S = 0.1  # in FAULT the zero commands are repeated at this period
 
 if TYPE_CHECKING:
     from ..physics.params import RoverParams
+    from ..physics.spatial.params3d import Rover3DParams
 
 Clock = Callable[[], float]
 
@@ -56,10 +58,11 @@ class CanOptions:
     interface: str
     channel: str
     bitrate: int
-    ids: tuple[int, int, int]
+    ids: tuple[int, ...]  # one drive controller per wheel, in the backend's wheel_names order
     feedback_timeout_s: float = 0.2
     angle_sensor_id: int = -1
     send_rate_hz: float = 100.0
+    steer_ids: tuple[int, ...] = ()  # one steering controller per steered wheel (model spatial), steered order
 
 
 def _number(options: Mapping[str, Any], key: str) -> Any:
@@ -79,29 +82,32 @@ def _text(options: Mapping[str, Any], key: str) -> str:
     return value.strip()
 
 
-def parse_options(options: Mapping[str, Any], max_id: int, what: str) -> CanOptions:
-    """Validate the backend options; errors name the option. ``what`` names the ids (controller, node)."""
+def parse_options(options: Mapping[str, Any], max_id: int, what: str,
+                  wheels: tuple[str, ...] = WHEEL_ORDER) -> CanOptions:
+    """Validate the backend options; errors name the option. ``what`` names the ids (controller, node);
+    ``ids`` holds one per name of ``wheels``."""
     unknown = sorted(set(options) - set(OPTION_KEYS))
     if unknown:
         raise BackendConfigError(f"unknown option '{unknown[0]}'; allowed: {', '.join(OPTION_KEYS)}")
     merged = {**DEFAULTS, **options}
+    n = len(wheels)
     if "ids" not in merged:
-        raise BackendConfigError(f"option 'ids' is missing: one {what} id per wheel ({', '.join(WHEEL_ORDER)})")
+        raise BackendConfigError(f"option 'ids' is missing: one {what} id per wheel ({', '.join(wheels)})")
     ids = merged["ids"]
-    if not isinstance(ids, (list, tuple)) or len(ids) != N_WHEELS:
-        raise BackendConfigError(f"option 'ids' must be a list of {N_WHEELS} {what} ids "
-                                 f"({', '.join(WHEEL_ORDER)}), got {ids!r}")
+    if not isinstance(ids, (list, tuple)) or len(ids) != n:
+        raise BackendConfigError(f"option 'ids' must be a list of {n} {what} ids "
+                                 f"({', '.join(wheels)}), got {ids!r}")
     for k, i in enumerate(ids):
         if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i <= max_id:
-            raise BackendConfigError(f"option 'ids[{k}]' ({WHEEL_ORDER[k]}) must be a {what} id 0 ... {max_id}, "
+            raise BackendConfigError(f"option 'ids[{k}]' ({wheels[k]}) must be a {what} id 0 ... {max_id}, "
                                      f"got {i!r}")
-    if len(set(ids)) != N_WHEELS:
-        raise BackendConfigError(f"option 'ids' must name {N_WHEELS} different {what} ids, got {list(ids)!r}")
+    if len(set(ids)) != n:
+        raise BackendConfigError(f"option 'ids' must name {n} different {what} ids, got {list(ids)!r}")
     return CanOptions(
         interface=_text(merged, "interface"),
         channel=_text(merged, "channel"),
         bitrate=_number(merged, "bitrate"),
-        ids=(int(ids[0]), int(ids[1]), int(ids[2])),
+        ids=tuple(int(i) for i in ids),
         feedback_timeout_s=_number(merged, "feedback_timeout_s"),
         angle_sensor_id=_number(merged, "angle_sensor_id"),
         send_rate_hz=_number(merged, "send_rate_hz"),
@@ -131,6 +137,7 @@ class CanBackend(Backend):
     ID_WHAT: ClassVar[str] = "controller"
     MAX_ID: ClassVar[int] = 255
     REQUIRED: ClassVar[tuple[str, ...]] = ()  # feedback kinds every wheel must keep fresh
+    REQUIRED_STEER: ClassVar[tuple[str, ...]] = ()  # feedback kinds every steering controller must keep fresh
 
     def __init__(self, params: RoverParams, options: CanOptions, *, clock: Clock = time.monotonic,
                  bus: can.BusABC | None = None) -> None:
@@ -141,10 +148,21 @@ class CanBackend(Backend):
         self._bus = bus
         self._own_bus = bus is None
         self.log = logging.getLogger(f"rocker_bogie_sim.hal.{self.name}")
-        self.wheels = [WheelState() for _ in range(N_WHEELS)]
+        if len(options.ids) != len(self.wheel_names) or len(options.steer_ids) != len(self.steered):
+            raise BackendConfigError(f"backend '{self.name}' needs {len(self.wheel_names)} drive and "
+                                     f"{len(self.steered)} steering ids, got {len(options.ids)} and "
+                                     f"{len(options.steer_ids)}")
+        self.n_drive = len(self.wheel_names)
+        self.axis_names = tuple(self.wheel_names) + tuple(f"steer_{n}" for n in self.steered)
+        """Every controller: the drive wheels, then the steering servos (``steer_front_left`` ...)."""
+        self.axis_ids = tuple(options.ids) + tuple(options.steer_ids)
+        self.wheels = [WheelState() for _ in self.axis_ids]  # per controller (axis), drive then steering
+        self.steer_limit_rad = math.inf  # model spatial: steering.angle_limit_rad of the rover3d config
+        self.steer_gear_ratio = 1.0  # model spatial: can.steer_gear_ratio (steering motor turns per axis turn)
         self.counters: dict[str, int] = {k: 0 for k in (
             "frames_rx", "feedback_frames", "bad_frames", "foreign_frames", "error_frames", "frames_tx",
-            "send_retries", "send_failures", "recv_errors", "commands_deferred", "faults")}
+            "send_retries", "send_failures", "recv_errors", "commands_deferred", "faults", "steer_commands",
+            "steer_clamped")}
         self._allowed_ids: set[int] = set()
         self._tokens = 2.0
         self._token_t = -math.inf
@@ -160,6 +178,69 @@ class CanBackend(Backend):
     @classmethod
     def from_options(cls, params: RoverParams, options: dict[str, Any], **kwargs: Any) -> CanBackend:
         return cls(params, parse_options(options, cls.MAX_ID, cls.ID_WHAT), **kwargs)
+
+    @classmethod
+    def spatial_class(cls) -> type[CanBackend]:
+        """The class of this protocol for the spatial rover (six drive and four steering controllers)."""
+        raise BackendConfigError(f"backend '{cls.name}' does not drive the spatial rover")
+
+    @classmethod
+    def from_options3d(cls, params3d: Rover3DParams, options: dict[str, Any], **kwargs: Any) -> CanBackend:
+        """The spatial rover on this protocol: the ids come from the rover3d config's ``can:`` section
+        (``drive_ids``, ``steer_ids`` by wheel name; the node's ``can.ids`` is not used), the steering
+        range from ``steering.angle_limit_rad``; the other options as for the planar rover."""
+        spatial = cls.spatial_class()
+        c = params3d.can
+        if c is None:
+            raise BackendConfigError(f"missing config field 'can' in the rover3d config (drive_ids, steer_ids, "
+                                     f"steer_gear_ratio): backend '{cls.name}' needs the controllers' ids")
+        for key, names, ids in (("drive_ids", spatial.wheel_names, c.drive_ids),
+                                ("steer_ids", spatial.steered, c.steer_ids)):
+            for name, cid in zip(names, ids, strict=True):
+                if cid > cls.MAX_ID:
+                    raise BackendConfigError(f"config field 'can.{key}.{name}' = {cid} must be a {cls.name} "
+                                             f"{cls.ID_WHAT} id 0 ... {cls.MAX_ID}")
+        opts = parse_options({**options, "ids": list(c.drive_ids)}, cls.MAX_ID, cls.ID_WHAT, spatial.wheel_names)
+        backend = spatial(params3d.planar, dataclasses.replace(opts, steer_ids=tuple(c.steer_ids)), **kwargs)
+        backend.steer_limit_rad = params3d.steering.angle_limit_rad
+        backend.steer_gear_ratio = c.steer_gear_ratio
+        return backend
+
+    def id_text(self) -> str:
+        """The controllers' ids for the start-up line: ``[1, 2, 3]``, or drive and steering ids."""
+        if not self.steered:
+            return str(list(self.options.ids))
+        return f"drive {list(self.options.ids)}, steering {list(self.options.steer_ids)}"
+
+    def is_steer(self, k: int) -> bool:
+        """Whether controller ``k`` (an index of ``axis_ids``) is a steering servo."""
+        return k >= self.n_drive
+
+    # ----------------------------------------------------------------- steering (model spatial)
+    def steer(self, angles_rad: Sequence[float]) -> None:
+        """Command the steering servos (rad, ``steered`` order), clamped to +-``steer_limit_rad`` (each clamp
+        counted in ``steer_clamped`` and warned about). ACTIVE: sent now (with the drive command of the tick,
+        within the send rate); INACTIVE or FAULT: kept, sent once commands are accepted again."""
+        if not self.steered:
+            super().steer(angles_rad)
+            return
+        if len(angles_rad) != len(self.steered) or not all(math.isfinite(a) for a in angles_rad):
+            raise ValueError(f"steering needs {len(self.steered)} finite angles ({', '.join(self.steered)}), "
+                             f"got {list(angles_rad)!r}")
+        limit = self.steer_limit_rad
+        clamped = [max(-limit, min(limit, float(a))) for a in angles_rad]
+        for name, a, c in zip(self.steered, angles_rad, clamped, strict=True):
+            if a != c:
+                self.counters["steer_clamped"] += 1
+                if self.counters["steer_clamped"] <= 3:
+                    self.log.warning("%s: steering %s = %.4f rad clamped to the angle limit %.4f rad", self.name,
+                                     name, a, c)
+        self.steer_rad = clamped
+        self.counters["steer_commands"] += 1
+        if self._state is State.ACTIVE:
+            if self._pending is None:
+                self._pending = self._volts
+            self._flush(self._clock())
 
     # ----------------------------------------------------------------- protocol hooks
     @abstractmethod
@@ -267,16 +348,19 @@ class CanBackend(Backend):
     def _read(self) -> Feedback:
         now = self._clock()
         out = []
-        for w in self.wheels:
+        for k, w in enumerate(self.wheels[:self.n_drive]):
             out.append(WheelFeedback(position_rad=w.position_rad, velocity_rad_s=w.velocity_rad_s,
                                      current_a=w.current_a, bus_voltage_v=w.bus_voltage_v,
-                                     temperature_c=w.temperature_c, fault_flags=w.flags + self._age_flags(w, now),
-                                     age_s=self._age(w, now)))
+                                     temperature_c=w.temperature_c, fault_flags=w.flags + self._age_flags(k, now),
+                                     age_s=self._age(k, now)))
         rocker = bogie = None
         if self._angles is not None and now - self._angles_rx_s <= self.options.feedback_timeout_s:
             rocker, bogie = self._angles
+        steer = self.wheels[self.n_drive:]
         return Feedback(t_s=now, wheels=tuple(out), rocker_rad=rocker, bogie_rad=bogie, fault=self._fault,
-                        commanded_v=self._volts)
+                        commanded_v=self._volts, steer_rad=tuple(w.position_rad for w in steer),
+                        steer_rate_rad_s=tuple(w.velocity_rad_s for w in steer),
+                        steer_command_rad=tuple(self.steer_rad))
 
     # ----------------------------------------------------------------- helpers
     def diagnostics(self) -> dict[str, str]:
@@ -285,19 +369,24 @@ class CanBackend(Backend):
         out = {"state": self._state.value, "fault": self._fault or "", "last_fault": self.last_fault or "",
                "interface": self.options.interface, "channel": self.options.channel}
         out.update({k: str(v) for k, v in self.counters.items()})
-        for k, w in enumerate(self.wheels):
-            out[f"{WHEEL_ORDER[k]}_age_s"] = f"{self._age(w, now):.3f}"
+        for k in range(len(self.wheels)):
+            out[f"{self.axis_names[k]}_age_s"] = f"{self._age(k, now):.3f}"
         return out
 
     def _wheel_name(self, k: int) -> str:
-        return f"{WHEEL_ORDER[k]} ({self.ID_WHAT} {self.options.ids[k]})"
+        return f"{self.axis_names[k]} ({self.ID_WHAT} {self.axis_ids[k]})"
 
-    def _age(self, w: WheelState, now_s: float) -> float:
-        ages = [now_s - w.last_rx_s[kind] if kind in w.last_rx_s else math.inf for kind in self.REQUIRED]
+    def _required(self, k: int) -> tuple[str, ...]:
+        return self.REQUIRED_STEER if self.is_steer(k) else self.REQUIRED
+
+    def _age(self, k: int, now_s: float) -> float:
+        w = self.wheels[k]
+        ages = [now_s - w.last_rx_s[kind] if kind in w.last_rx_s else math.inf for kind in self._required(k)]
         return max(ages) if ages else 0.0
 
-    def _age_flags(self, w: WheelState, now_s: float) -> tuple[str, ...]:
-        stale = [kind for kind in self.REQUIRED
+    def _age_flags(self, k: int, now_s: float) -> tuple[str, ...]:
+        w = self.wheels[k]
+        stale = [kind for kind in self._required(k)
                  if now_s - w.last_rx_s.get(kind, -math.inf) > self.options.feedback_timeout_s]
         return tuple(f"{kind}_lost" for kind in stale)
 
@@ -306,7 +395,7 @@ class CanBackend(Backend):
         if self._bus_error is not None:
             return self._bus_error
         for k, w in enumerate(self.wheels):
-            for kind in self.REQUIRED:
+            for kind in self._required(k):
                 last = w.last_rx_s.get(kind)
                 if last is None:
                     if now_s - self._started_s > timeout:

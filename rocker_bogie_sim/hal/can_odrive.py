@@ -19,13 +19,14 @@ GET_ERROR = 0x003
 SET_AXIS_STATE = 0x007
 GET_ENCODER_ESTIMATES = 0x009
 SET_CONTROLLER_MODE = 0x00B
+SET_INPUT_POS = 0x00C
 SET_INPUT_VEL = 0x00D
 SET_INPUT_TORQUE = 0x00E
 GET_IQ = 0x014
 GET_BUS_VOLTAGE_CURRENT = 0x017
 CLEAR_ERRORS = 0x018
 GET_TORQUES = 0x01C
-COMMANDS = (ESTOP, SET_AXIS_STATE, SET_CONTROLLER_MODE, SET_INPUT_VEL, SET_INPUT_TORQUE, CLEAR_ERRORS)
+COMMANDS = (ESTOP, SET_AXIS_STATE, SET_CONTROLLER_MODE, SET_INPUT_POS, SET_INPUT_VEL, SET_INPUT_TORQUE, CLEAR_ERRORS)
 FEEDBACK = (HEARTBEAT, GET_ERROR, GET_ENCODER_ESTIMATES, GET_IQ, GET_BUS_VOLTAGE_CURRENT, GET_TORQUES)
 MAX_NODE_ID = 63
 
@@ -33,6 +34,7 @@ AXIS_STATE_IDLE = 1
 AXIS_STATE_CLOSED_LOOP_CONTROL = 8
 CONTROL_MODE_TORQUE = 1
 CONTROL_MODE_VELOCITY = 2
+CONTROL_MODE_POSITION = 3
 INPUT_MODE_PASSTHROUGH = 1
 
 # ODriveError bits (firmware 0.6), for messages.
@@ -54,6 +56,8 @@ _F = struct.Struct("<f")
 _U32 = struct.Struct("<I")
 _UU = struct.Struct("<II")
 _HEARTBEAT = struct.Struct("<IBBBx")
+_POS = struct.Struct("<fhh")
+FF_SCALE = 1000.0  # Set_Input_Pos: Vel_FF in 0.001 rev/s, Torque_FF in 0.001 N m (int16)
 
 
 def arbitration_id(node_id: int, cmd_id: int) -> int:
@@ -128,6 +132,25 @@ def decode_set_controller_mode(data: bytes) -> tuple[int, int]:
     check_length("Set_Controller_Mode", data, 8)
     a, b = _UU.unpack_from(data)
     return int(a), int(b)
+
+
+def encode_set_input_pos(pos_rev: float, vel_ff_rev_s: float = 0.0, torque_ff_nm: float = 0.0) -> bytes:
+    """Set_Input_Pos: f32 position (motor turns), int16 velocity feed-forward x 1000 (rev/s), int16 torque
+    feed-forward x 1000 (N m)."""
+    _finite_f32("Set_Input_Pos", pos_rev, vel_ff_rev_s, torque_ff_nm)
+    vel, torque = round(vel_ff_rev_s * FF_SCALE), round(torque_ff_nm * FF_SCALE)
+    if not (-32768 <= vel <= 32767 and -32768 <= torque <= 32767):
+        raise FrameError(f"Set_Input_Pos feed-forward ({vel_ff_rev_s}, {torque_ff_nm}) does not fit int16 x 0.001")
+    return _POS.pack(pos_rev, vel, torque)
+
+
+def decode_set_input_pos(data: bytes) -> tuple[float, float, float]:
+    """(position [rev], velocity feed-forward [rev/s], torque feed-forward [N m])."""
+    check_length("Set_Input_Pos", data, 8)
+    pos, vel, torque = _POS.unpack_from(data)
+    if not math.isfinite(pos):
+        raise FrameError(f"Set_Input_Pos: position is not finite ({pos})")
+    return float(pos), vel / FF_SCALE, torque / FF_SCALE
 
 
 def encode_set_input_vel(vel_rev_s: float, torque_ff_nm: float) -> bytes:

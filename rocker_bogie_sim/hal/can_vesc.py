@@ -16,13 +16,14 @@ SET_DUTY = 0
 SET_CURRENT = 1
 SET_CURRENT_BRAKE = 2
 SET_RPM = 3
+SET_POS = 4
 STATUS = 9
 STATUS_2 = 14
 STATUS_3 = 15
 STATUS_4 = 16
 STATUS_5 = 27
 STATUS_6 = 28
-COMMANDS = (SET_DUTY, SET_CURRENT, SET_CURRENT_BRAKE, SET_RPM)
+COMMANDS = (SET_DUTY, SET_CURRENT, SET_CURRENT_BRAKE, SET_RPM, SET_POS)
 FEEDBACK = (STATUS, STATUS_4, STATUS_5)
 KNOWN_FEEDBACK = (STATUS, STATUS_2, STATUS_3, STATUS_4, STATUS_5, STATUS_6)
 TACHO_COUNTS_PER_EREV = 6  # the firmware counts 6 commutation steps per electrical revolution
@@ -60,6 +61,29 @@ def encode_set_duty(duty: float) -> bytes:
 def decode_set_duty(data: bytes) -> float:
     check_length("SET_DUTY", data, 4)
     return float(_I32.unpack_from(data)[0]) / 100000.0
+
+
+def encode_set_pos(pos_deg: float) -> bytes:
+    """SET_POS: int32 degrees x 1000000, the position PID's target angle of its encoder (0 ... 360)."""
+    if not math.isfinite(pos_deg) or not -2147.0 <= pos_deg <= 2147.0:
+        raise FrameError(f"SET_POS position = {pos_deg} deg does not fit the frame")
+    return _I32.pack(round(pos_deg * 1e6))
+
+
+def decode_set_pos(data: bytes) -> float:
+    check_length("SET_POS", data, 4)
+    return float(_I32.unpack_from(data)[0]) / 1e6
+
+
+def angle_to_pid_pos_deg(angle_rad: float) -> float:
+    """A steering angle (rad, -pi ... pi) as the VESC position PID's angle: degrees in [0, 360)."""
+    return math.degrees(angle_rad) % 360.0
+
+
+def pid_pos_deg_to_angle(pos_deg: float) -> float:
+    """The VESC position PID's angle (degrees, 0 ... 360) as a steering angle in (-pi, pi] (rad)."""
+    wrapped = pos_deg % 360.0
+    return math.radians(wrapped - 360.0 if wrapped > 180.0 else wrapped)
 
 
 def encode_set_current(current_a: float) -> bytes:

@@ -46,9 +46,8 @@ def startup_problem(cfg: Mapping[str, Any], backends: Iterable[str]) -> str | No
         return f"parameter 'backend' = '{cfg['backend']}' is unknown; available: {', '.join(names)}"
     if cfg.get("model", "planar") not in MODELS:
         return f"parameter 'model' = '{cfg['model']}' is unknown; allowed: {', '.join(MODELS)}"
-    if cfg.get("model", "planar") == "spatial" and cfg["backend"] != "sim":
-        return (f"parameter 'model' = 'spatial' runs with backend 'sim' only (backend '{cfg['backend']}' drives "
-                f"the planar rover's three wheel pairs)")
+    if cfg.get("model", "planar") == "spatial":
+        return None  # the CAN ids of the spatial rover are in the rover3d config (its can: section)
     ids = list(cfg["can.ids"])
     if len(ids) != len(WHEEL_ORDER):
         return f"parameter 'can.ids' has {len(ids)} entries, expected {len(WHEEL_ORDER)} ({', '.join(WHEEL_ORDER)})"

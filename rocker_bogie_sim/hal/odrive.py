@@ -40,6 +40,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import can
 
 from ..physics import motor as motor_law
+from ..physics.spatial.params3d import DRIVE_NAMES, STEER_NAMES
 from . import can_odrive as fr
 from .can_backend import CanBackend, CanOptions, SendFailed
 from .errors import CommunicationError
@@ -69,22 +70,38 @@ class OdriveBackend(CanBackend):
     MAX_ID: ClassVar[int] = fr.MAX_NODE_ID
     REQUIRED: ClassVar[tuple[str, ...]] = ("heartbeat", "encoder")
 
+    REQUIRED_STEER: ClassVar[tuple[str, ...]] = ("heartbeat", "encoder")
+
     def __init__(self, params: RoverParams, options: CanOptions, **kwargs: Any) -> None:
         super().__init__(params, options, **kwargs)
-        self._index = {nid: k for k, nid in enumerate(self.options.ids)}
-        self._axis_error = [0, 0, 0]
-        self._axis_state = [0, 0, 0]
-        self._heartbeat_s = [-math.inf, -math.inf, -math.inf]
+        n = len(self.axis_ids)
+        self._index = {nid: k for k, nid in enumerate(self.axis_ids)}
+        self._axis_error = [0] * n
+        self._axis_state = [0] * n
+        self._heartbeat_s = [-math.inf] * n
         self._armed_s = math.inf  # no closed-loop check before the axes were asked for it
-        self.last_torque_nm: list[float] = [0.0, 0.0, 0.0]
+        self.last_torque_nm: list[float] = [0.0] * self.n_drive
+        self.last_pos_rev: list[float] = [0.0] * len(self.steered)
         self._velocity_mode = params.can.odrive_control == "velocity"
 
+    @classmethod
+    def spatial_class(cls) -> type[CanBackend]:
+        return SpatialOdriveBackend
+
     def _msg(self, k: int, cmd: int, data: bytes) -> can.Message:
-        return can.Message(arbitration_id=fr.arbitration_id(self.options.ids[k], cmd), data=data,
+        return can.Message(arbitration_id=fr.arbitration_id(self.axis_ids[k], cmd), data=data,
                            is_extended_id=False)
 
     def _allowed_arbitration_ids(self) -> Iterable[int]:
-        return [fr.arbitration_id(nid, c) for nid in self.options.ids for c in fr.COMMANDS]
+        return [fr.arbitration_id(nid, c) for nid in self.axis_ids for c in fr.COMMANDS]
+
+    def steer_turns(self, angle_rad: float) -> float:
+        """Set_Input_Pos of a steering servo: the motor's turns at steering angle ``angle_rad``."""
+        return angle_rad * self.steer_gear_ratio / (2.0 * math.pi)
+
+    def _steer_input(self, j: int) -> can.Message:
+        self.last_pos_rev[j] = self.steer_turns(self.steer_rad[j])
+        return self._msg(self.n_drive + j, fr.SET_INPUT_POS, fr.encode_set_input_pos(self.last_pos_rev[j]))
 
     def _on_frame(self, msg: can.Message, now_s: float) -> bool:
         if msg.is_extended_id:
@@ -94,7 +111,7 @@ class OdriveBackend(CanBackend):
         if k is None or cmd not in fr.FEEDBACK:
             return False
         w = self.wheels[k]
-        gear = self.params.motor.gear_ratio
+        gear = self.steer_gear_ratio if self.is_steer(k) else self.params.motor.gear_ratio
         data = bytes(msg.data)
         if cmd == fr.HEARTBEAT:
             hb = fr.decode_heartbeat(data)
@@ -118,7 +135,7 @@ class OdriveBackend(CanBackend):
 
     def _protocol_health(self, now_s: float) -> str | None:
         grace_over = now_s - self._armed_s > self.options.feedback_timeout_s
-        for k in range(len(self.options.ids)):
+        for k in range(len(self.axis_ids)):
             if not (grace_over and self._heartbeat_s[k] > self._armed_s + self.options.feedback_timeout_s):
                 continue
             if self._axis_error[k]:
@@ -129,18 +146,20 @@ class OdriveBackend(CanBackend):
 
     def _arm_frames(self) -> list[can.Message]:
         out = []
-        for k in range(len(self.options.ids)):
+        for k in range(len(self.axis_ids)):
+            steer = self.is_steer(k)
+            mode = fr.CONTROL_MODE_POSITION if steer else \
+                fr.CONTROL_MODE_VELOCITY if self._velocity_mode else fr.CONTROL_MODE_TORQUE
             out += [self._msg(k, fr.CLEAR_ERRORS, fr.encode_clear_errors(0)),
-                    self._msg(k, fr.SET_CONTROLLER_MODE, fr.encode_set_controller_mode(
-                        fr.CONTROL_MODE_VELOCITY if self._velocity_mode else fr.CONTROL_MODE_TORQUE,
-                        fr.INPUT_MODE_PASSTHROUGH)),
-                    self._zero_input(k),
+                    self._msg(k, fr.SET_CONTROLLER_MODE,
+                              fr.encode_set_controller_mode(mode, fr.INPUT_MODE_PASSTHROUGH)),
+                    self._steer_input(k - self.n_drive) if steer else self._zero_input(k),
                     self._msg(k, fr.SET_AXIS_STATE, fr.encode_set_axis_state(fr.AXIS_STATE_CLOSED_LOOP_CONTROL))]
         return out
 
     def _rearm(self) -> None:
         self._armed_s = self._clock()
-        self._axis_error = [0, 0, 0]
+        self._axis_error = [0] * len(self.axis_ids)
         for msg in self._arm_frames():
             self._send(msg)
 
@@ -163,6 +182,7 @@ class OdriveBackend(CanBackend):
                                      fr.encode_set_input_vel(motor_velocity_setpoint_rev_s(v, m), 0.0)))
             else:
                 out.append(self._msg(k, fr.SET_INPUT_TORQUE, fr.encode_set_input_torque(torque)))
+        out += [self._steer_input(j) for j in range(len(self.steered))]  # position mode: Set_Input_Pos in turns
         return out
 
     def _zero_input(self, k: int) -> can.Message:
@@ -171,17 +191,31 @@ class OdriveBackend(CanBackend):
         return self._msg(k, fr.SET_INPUT_TORQUE, fr.encode_set_input_torque(0.0))
 
     def _stop_frames(self) -> list[can.Message]:
-        self.last_torque_nm = [0.0, 0.0, 0.0]
-        n = len(self.options.ids)
-        return [self._zero_input(k) for k in range(n)] + \
+        """Zero input on the drives, then IDLE on every axis (the steering servos too: released)."""
+        self.last_torque_nm = [0.0] * self.n_drive
+        n = len(self.axis_ids)
+        return [self._zero_input(k) for k in range(self.n_drive)] + \
                [self._msg(k, fr.SET_AXIS_STATE, fr.encode_set_axis_state(fr.AXIS_STATE_IDLE)) for k in range(n)]
 
     def _zero_frames(self) -> list[can.Message]:
         frames = self._stop_frames()
         if self._fault is not None:  # in FAULT: also latch an Estop on every node
-            frames += [self._msg(k, fr.ESTOP, b"") for k in range(len(self.options.ids))]
+            frames += [self._msg(k, fr.ESTOP, b"") for k in range(len(self.axis_ids))]
         return frames
 
     def _deactivate(self) -> None:
         self._armed_s = math.inf
         super()._deactivate()
+
+
+class SpatialOdriveBackend(OdriveBackend):
+    """The spatial rover on ODrives: six drive axes (as above) and four steering axes in position
+    control (Set_Controller_Mode(POSITION, PASSTHROUGH); Set_Input_Pos(angle x steer_gear_ratio / 2 pi
+    turns of the motor, no feed-forward) with every command tick). Steering feedback: the encoder
+    estimates (motor turns / steer_gear_ratio) and the heartbeat, held to the same timeouts and axis
+    checks as the drives. Zero: the drives' zero input, then IDLE on every axis (the steering released),
+    and Estop on every axis in FAULT. Configure the steering axes' pos_gain, vel_limit and current limit
+    on the ODrive: the backend sends positions only."""
+
+    wheel_names: ClassVar[tuple[str, ...]] = DRIVE_NAMES
+    steered: ClassVar[tuple[str, ...]] = STEER_NAMES

@@ -47,6 +47,7 @@ from .estimate import (
 
 if TYPE_CHECKING:
     from ..physics.params import RoverParams
+    from ..physics.spatial.params3d import Rover3DParams
 
 IN_CONTACT_N = 1e-3
 """A simulated wheel is in contact when its normal force is above this (N)."""
@@ -176,18 +177,86 @@ def _finite_or_none(value: float | None) -> float | None:
     return value if value is not None and math.isfinite(value) else None
 
 
+def planar_motion(speeds_m_s: list[float], steer_rad: list[float], positions_m: list[tuple[float, float]]
+                  ) -> tuple[float, float]:
+    """(forward speed of the middle axle's midpoint M (m/s), yaw rate (rad/s)) that best fit the wheels'
+    rim speeds ``speeds_m_s`` at steering angles ``steer_rad`` (0 on a fixed wheel), wheel (x, y) from M
+    ``positions_m``: least squares of ``s_i = (v - w y_i) cos d_i + w x_i sin d_i``, the rolling speed
+    of a wheel without side slip on flat ground when the ICR lies on the middle axle's line (no lateral v)."""
+    a = np.array([[math.cos(d), x * math.sin(d) - y * math.cos(d)]
+                  for d, (x, y) in zip(steer_rad, positions_m, strict=True)])
+    sol, *_ = np.linalg.lstsq(a, np.asarray(speeds_m_s, dtype=float), rcond=None)
+    return float(sol[0]), float(sol[1])
+
+
 class OutputBuilder:
     """Builds the outputs of each reading; keeps the wheel odometry of a hardware backend between readings."""
 
-    def __init__(self, params: RoverParams) -> None:
+    def __init__(self, params: RoverParams, wheels: tuple[str, ...] = WHEEL_ORDER,
+                 steered: tuple[str, ...] = (), params3d: Rover3DParams | None = None) -> None:
         self.params = params
+        self._params3d = params3d
+        self.wheels = tuple(wheels)
+        self.steered = tuple(steered)
         self.odometry: WheelOdometry | None = None
         self.path_m = 0.0  # path length driven, forwards and back (m)
+        self.pose2d: tuple[float, float, float, float] | None = None  # spatial hardware: t, x, y, yaw
+        self._wheel_xy: list[tuple[float, float]] | None = None
 
     def build(self, fb: Feedback) -> PlantOutputs:
         if isinstance(fb.snapshot, Snapshot3D):
             return from_snapshot3d(fb.snapshot)
-        return from_snapshot(fb.snapshot) if fb.snapshot is not None else self.measured(fb)
+        if fb.snapshot is not None:
+            return from_snapshot(fb.snapshot)
+        return self.measured3d(fb) if self.steered else self.measured(fb)
+
+    def measured3d(self, fb: Feedback) -> PlantOutputs:
+        """The outputs of a hardware reading of the spatial rover: joint_states of the steering servos and
+        the six wheels (the suspension is not measured), motor states, and wheel odometry on flat ground
+        (x, y, yaw of M from :func:`planar_motion`; z, roll and pitch unmeasured). No contact estimate."""
+        motor = self.params.motor
+        steer = list(fb.steer_rad) if len(fb.steer_rad) == len(self.steered) else [math.nan] * len(self.steered)
+        rates = list(fb.steer_rate_rad_s) if len(fb.steer_rate_rad_s) == len(self.steered) else \
+            [math.nan] * len(self.steered)
+        names = [f"steer_{n}" for n in self.steered] + [f"wheel_{n}" for n in self.wheels]
+        currents = [w.current_a for w in fb.wheels]
+        joints = Joints(names, steer + [w.position_rad for w in fb.wheels],
+                        rates + [w.velocity_rad_s for w in fb.wheels],
+                        [math.nan] * len(self.steered) + [wheel_torque_nm(i, motor) for i in currents])
+        motors = Motors(currents, [wheel_torque_nm(i, motor) for i in currents], list(fb.commanded_v))
+        return PlantOutputs(joints, self._odometry3d(fb, steer), None, motors, None, self.wheels,
+                            tuple(fb.steer_command_rad))
+
+    def _odometry3d(self, fb: Feedback, steer: list[float]) -> Odometry3D | None:
+        if self._wheel_xy is None:
+            from ..physics.spatial.params3d import load_params3d
+            from ..physics.spatial.steering import wheel_positions
+            self._wheel_xy = list(wheel_positions(self._params3d or load_params3d()).values())
+        r = self.params.wheel_radius_m
+        speeds = [r * w.velocity_rad_s for w in fb.wheels]
+        by_name = dict(zip(self.steered, steer, strict=True))
+        deltas = [by_name.get(n, 0.0) for n in self.wheels]
+        if not all(math.isfinite(v) for v in speeds + deltas):
+            return None if self.pose2d is None else self._odometry_msg(0.0, 0.0)
+        v, yaw_rate = planar_motion(speeds, deltas, self._wheel_xy)
+        if self.pose2d is None:
+            self.pose2d = (fb.t_s, 0.0, 0.0, 0.0)
+        t0, x, y, yaw = self.pose2d
+        dt = max(0.0, fb.t_s - t0)
+        mid = yaw + 0.5 * yaw_rate * dt  # midpoint rule over the interval
+        x, y, yaw = x + v * math.cos(mid) * dt, y + v * math.sin(mid) * dt, yaw + yaw_rate * dt
+        self.pose2d = (max(t0, fb.t_s), x, y, yaw)
+        self.path_m += abs(v) * dt
+        return self._odometry_msg(v, yaw_rate)
+
+    def _odometry_msg(self, v: float, yaw_rate: float) -> Odometry3D:
+        assert self.pose2d is not None
+        _, x, y, yaw = self.pose2d
+        p = (WHEEL_BASE_M + WHEEL_SLIP_FRACTION * self.path_m) ** 2
+        q = (WHEEL_BASE_M_S + WHEEL_SLIP_FRACTION * abs(v)) ** 2
+        u = UNMEASURED_VARIANCE
+        return Odometry3D((x, y, 0.0), (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)), (v, 0.0, 0.0),
+                          (0.0, 0.0, yaw_rate), diagonal((p, p, u, u, u, p)), diagonal((q, q, u, u, u, q)))
 
     def measured(self, fb: Feedback) -> PlantOutputs:
         """The outputs of a hardware reading (advances the odometry when the reading is finite and not older)."""

@@ -29,7 +29,7 @@ from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
 from ..errors import RockerBogieError
-from .base import WHEEL_ORDER, Backend, Feedback, State
+from .base import Backend, Feedback, State
 from .checks import backend_options, command_volts, validate_command, validate_steering
 from .errors import BackendFault, HalError
 from .outputs import OutputBuilder, PlantOutputs
@@ -49,20 +49,22 @@ class PlantConfigError(RockerBogieError):
 
 def start_backend(params: RoverParams, cfg: Mapping[str, Any], params3d: Rover3DParams | None = None) -> Backend:
     """Build, configure and activate the backend the parameters choose (closed again if any of it fails).
-    ``model`` spatial takes the spatial sim backend, built from ``params3d``."""
+    ``model`` spatial builds the backend's spatial variant (``from_options3d``) from ``params3d``."""
     name = cfg["backend"]
+    try:
+        cls = backend_class(name)
+    except ImportError as exc:
+        raise PlantConfigError(f"parameter 'backend' = '{name}': the backend cannot be loaded ({exc})") from None
+    if not cls.simulated and cfg["real_time_factor"] != 1.0:
+        raise PlantConfigError(f"parameter 'real_time_factor' = {cfg['real_time_factor']:g}: backend "
+                               f"'{name}' runs in real time (1.0 only)")
+    options = backend_options(cfg, bool(cls.simulated))
     if cfg.get("model", "planar") == "spatial":
-        from .sim3d import SpatialSimBackend  # the spatial model's code only when it is used
-        backend: Backend = SpatialSimBackend.from_options(params3d, backend_options(cfg, True))
+        if params3d is None:
+            raise PlantConfigError("model spatial needs the spatial rover parameters")
+        backend: Backend = cls.from_options3d(params3d, options)
     else:
-        try:
-            cls = backend_class(name)
-        except ImportError as exc:
-            raise PlantConfigError(f"parameter 'backend' = '{name}': the backend cannot be loaded ({exc})") from None
-        if not cls.simulated and cfg["real_time_factor"] != 1.0:
-            raise PlantConfigError(f"parameter 'real_time_factor' = {cfg['real_time_factor']:g}: backend "
-                                   f"'{name}' runs in real time (1.0 only)")
-        backend = cls.from_options(params, backend_options(cfg, bool(cls.simulated)))
+        backend = cls.from_options(params, options)
     try:
         backend.configure()
         backend.activate()
@@ -75,7 +77,8 @@ def start_backend(params: RoverParams, cfg: Mapping[str, Any], params3d: Rover3D
 class PlantCore:
     """The plant node's state and decisions; every ``now_s`` is the caller's monotonic clock (s)."""
 
-    def __init__(self, params: RoverParams, cfg: dict[str, Any], backend: Backend, now_s: float, log: Log) -> None:
+    def __init__(self, params: RoverParams, cfg: dict[str, Any], backend: Backend, now_s: float, log: Log,
+                 params3d: Rover3DParams | None = None) -> None:
         self.params, self.cfg, self.backend, self._log = params, cfg, backend, log
         self.simulated = bool(backend.simulated)
         self.accepted = self.rejected = self.backend_errors = 0
@@ -87,7 +90,7 @@ class PlantCore:
         self.watchdog_active = True
         self.feedback: Feedback | None = None
         self._reported_fault: str | None = None
-        self._outputs = OutputBuilder(params)
+        self._outputs = OutputBuilder(params, self.wheels, self.steered, params3d)
         self._time0 = backend.time_s
         self.resets = 0  # the rover put back at its start (~/reset, or after a blow-up)
         self._time_before_resets_s = 0.0  # simulated time run before the last reset
@@ -282,7 +285,9 @@ class PlantCore:
             where = f"terrain {c['terrain']}, physics {c['physics_rate_hz']:g} Hz"
         else:
             equations = ""
-            where = (f"CAN {c['can.interface']}:{c['can.channel']}, ids {c['can.ids']}, "
+            id_text = getattr(self.backend, "id_text", None)
+            ids = id_text() if callable(id_text) else c["can.ids"]
+            where = (f"CAN {c['can.interface']}:{c['can.channel']}, ids {ids}, "
                      f"feedback timeout {c['can.feedback_timeout_s']:g} s")
         return (f"plant up: backend {c['backend']}{equations}, {where}, publishing {c['publish_rate_hz']:g} Hz, "
                 f"real-time factor {c['real_time_factor']:g}")
@@ -323,7 +328,7 @@ class PlantCore:
                   "fault": fault or "", "backend_errors": str(self.backend_errors), "resets": str(self.resets)}
         fb = self.feedback
         if fb is not None and not self.simulated:
-            for name, w in zip(WHEEL_ORDER, fb.wheels, strict=True):
+            for name, w in zip(self.wheels, fb.wheels, strict=True):
                 values[f"{name}_feedback_age_s"] = f"{w.age_s:.3f}"
                 values[f"{name}_bus_voltage_v"] = f"{w.bus_voltage_v:.2f}"
                 values[f"{name}_temperature_c"] = f"{w.temperature_c:.1f}"

@@ -79,6 +79,13 @@ class SimBackend(Backend):
                    x_rear_m=_option(options, "x_rear_m"),
                    supply_v=_number(options, "supply_v", params.motor.nominal_voltage_v, 0.0, 1000.0))
 
+    @classmethod
+    def from_options3d(cls, params3d: Any, options: dict[str, Any]) -> Backend:
+        """The spatial rover: :class:`~.sim3d.SpatialSimBackend` (imported only when used)."""
+        from .sim3d import SpatialSimBackend
+
+        return SpatialSimBackend.from_options(params3d, options)
+
     @property
     def plant(self) -> SimPlant:
         """The plant (built by ``configure``)."""

@@ -9,7 +9,8 @@ Here are the timer, the publishers, the services and the parameter callbacks; wh
 (tick, watchdog, faults, checks, outputs) is in ``hal/plant_core.py`` and its neighbours, without
 ROS; the parameters are ``params_schema.PLANT``.
 
-``model`` spatial runs the spatial rover (six wheels, four corner-steering servos; sim backend only):
+``model`` spatial runs the spatial rover (six wheels, four corner-steering servos; backend sim, or vesc /
+odrive with the CAN ids of the rover3d config's ``can:`` section):
 ``terrain`` takes the 2.5D specs, the wheels are named front_left ... rear_right, odometry and imu
 are 3D, and ``steering_angles`` (rocker_bogie_msgs/SteeringAngles, rad) commands the servos; a
 malformed steering command is rejected and counted as a malformed voltage command is.
@@ -115,7 +116,7 @@ class PlantNode(Node):
     def _setup(self) -> None:
         c, log = self._cfg, self.get_logger()
         self.simulated = bool(self.backend.simulated)
-        self.core = PlantCore(self.params, c, self.backend, time.monotonic(), self._log)
+        self.core = PlantCore(self.params, c, self.backend, time.monotonic(), self._log, self.params3d)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_joints = self.create_publisher(JointState, "joint_states", qos)

@@ -9,6 +9,7 @@ from typing import Any
 import pytest
 
 from rocker_bogie_sim import params_schema as schema
+from rocker_bogie_sim.hal import Backend, BackendConfigError
 from rocker_bogie_sim.hal.checks import startup_problem, validate_steering
 from rocker_bogie_sim.hal.imu import SpatialImu
 from rocker_bogie_sim.hal.outputs import Odometry3D
@@ -31,11 +32,17 @@ def test_malformed_steering_is_refused_with_one_line(names, angles, why):
     assert validate_steering(names, angles, STEERED) == why
 
 
-def test_planar_has_no_steering_and_spatial_needs_the_sim_backend():
+def test_planar_has_no_steering_and_spatial_needs_a_backend_that_drives_it():
     assert validate_steering(["front_left"], [0.1], ()) == "this rover has no steering servos (model planar)"
     cfg = {name: o.default for name, o in schema.PLANT.items()} | {"model": "spatial", "backend": "vesc"}
-    assert "runs with backend 'sim' only" in startup_problem(cfg, ["sim", "vesc"])
+    assert startup_problem(cfg, ["sim", "vesc"]) is None  # the CAN ids come from the rover3d config
     assert "unknown" in startup_problem(cfg | {"model": "lunar"}, ["sim", "vesc"])
+
+    class PlanarOnly(Backend):  # a backend without from_options3d: refused in one line
+        name = "planar_only"
+
+    with pytest.raises(BackendConfigError, match=r"^backend 'planar_only' does not drive the spatial rover"):
+        PlanarOnly.from_options3d(load_params3d(), {})
 
 
 class Log(list):

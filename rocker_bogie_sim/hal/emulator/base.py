@@ -53,6 +53,12 @@ class EmulatedController(ABC):
     REMOTE: ClassVar[Mapping[int, str]] = {}  # command id of a remote (RTR) frame -> the feedback kind it asks for
     UNSUPPORTED_FAULTS: ClassVar[Mapping[str, str]] = {}  # fault kind -> why this protocol cannot show it
     VOLTAGE_HOLD_S: ClassVar[float | None] = None  # recompute the motor voltage this often (None: once a step)
+    STEER: ClassVar[bool] = False  # a steering servo (spatial emulator): ``wheel`` indexes the steered wheels
+
+    def steer_target_rad(self, angle_rad: float) -> float:
+        """Steering servos: the angle (rad) the servo drives to now, from its measured ``angle_rad`` (a
+        released or disarmed servo holds where it is)."""
+        return angle_rad
 
     def __init__(self, cid: int, wheel: int, drives_plant: bool, params: RoverParams) -> None:
         self.cid = cid

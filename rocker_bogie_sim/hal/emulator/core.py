@@ -54,9 +54,7 @@ class CanEmulator:
         if protocol not in CONTROLLERS:
             raise EmulatorError(f"protocol '{protocol}' is unknown; use {' or '.join(PROTOCOLS)}")
         cls = CONTROLLERS[protocol]
-        max_id = cls.MAX_ID
-        if len(ids) not in (3, 6) or len(set(ids)) != len(ids) or any(not 0 <= i <= max_id for i in ids):
-            raise EmulatorError(f"ids {list(ids)}: give 3 (or 6) different ids 0 ... {max_id}")
+        self._check_ids(ids, cls.MAX_ID)
         for name, rate in (("feedback_rate_hz", feedback_rate_hz), ("heartbeat_rate_hz", heartbeat_rate_hz),
                            ("physics_rate_hz", physics_rate_hz)):
             if not (math.isfinite(rate) and 0.0 < rate <= 10000.0):
@@ -72,9 +70,8 @@ class CanEmulator:
         self.angle_sensor_id = angle_sensor_id
         self.command_timeout_s = command_timeout_s
         self.rng = random.Random(seed)
-        terrain_obj = parse_terrain(terrain) if isinstance(terrain, str) else terrain
-        self.plant = SimPlant(params, terrain_obj, physics_rate_hz, x_rear_m)
-        self.controllers = [cls(cid, k % 3, k < 3, params) for k, cid in enumerate(ids)]
+        self.plant: Any = self._make_plant(terrain, physics_rate_hz, x_rear_m)
+        self.controllers: list[EmulatedController] = self._make_controllers(cls, ids)
         self._by_id = {c.cid: c for c in self.controllers}
         self._links = {c.cid: Link() for c in self.controllers}
         self._cyclic = [(kind, self.heartbeat_period_s if kind in cls.AT_HEARTBEAT_RATE else self.feedback_period_s)
@@ -89,16 +86,47 @@ class CanEmulator:
         self._snap = self.plant.snapshot()
         self._angle_due = 0.0
 
+    # ----------------------------------------------------------------- the plant (the spatial emulator overrides)
+    WHEEL_Q0: int = 2  # index of the first wheel joint in the snapshot's joint_position
+    N_WHEELS: int = 3
+
+    def _check_ids(self, ids: Sequence[int], max_id: int) -> None:
+        if len(ids) not in (3, 6) or len(set(ids)) != len(ids) or any(not 0 <= i <= max_id for i in ids):
+            raise EmulatorError(f"ids {list(ids)}: give 3 (or 6) different ids 0 ... {max_id}")
+
+    def _make_plant(self, terrain: Any, physics_rate_hz: float, x_rear_m: float) -> Any:
+        terrain_obj = parse_terrain(terrain) if isinstance(terrain, str) else terrain
+        return SimPlant(self.params, terrain_obj, physics_rate_hz, x_rear_m)
+
+    def _make_controllers(self, cls: type[EmulatedController], ids: Sequence[int]) -> list[EmulatedController]:
+        return [cls(cid, k % 3, k < 3, self.params) for k, cid in enumerate(ids)]
+
+    def _named_targets(self) -> dict[str, list[EmulatedController]]:
+        """Fault targets by name (besides ``all`` and an id)."""
+        return {name: [c for c in self.controllers if c.wheel == k] for k, name in enumerate(WHEEL_ORDER)}
+
+    def _plant_wheel(self, c: EmulatedController) -> PlantWheel:
+        s = self._snap
+        k = c.wheel
+        return PlantWheel(position_rad=float(s.joint_position[self.WHEEL_Q0 + k]),
+                          velocity_rad_s=float(s.joint_velocity[self.WHEEL_Q0 + k]),
+                          current_a=float(s.current[k]), voltage_v=float(s.voltage[k]))
+
+    def _apply_inputs(self) -> None:
+        """The controllers' outputs to the plant's inputs (motor voltages; steering in the spatial emulator)."""
+        self.plant.set_voltages(self._motor_voltages())
+
     # ----------------------------------------------------------------- control
     def _targets(self, wheel: str) -> list[EmulatedController]:
         if wheel == "all":
             return self.controllers
-        if wheel in WHEEL_ORDER:
-            return [c for c in self.controllers if c.wheel == WHEEL_ORDER.index(wheel)]
+        named = self._named_targets()
+        if wheel in named:
+            return named[wheel]
         try:
             cid = int(wheel, 0)
         except ValueError:
-            raise EmulatorError(f"fault target '{wheel}': use front, middle, rear, all or a controller id") from None
+            raise EmulatorError(f"fault target '{wheel}': use {', '.join(named)}, all or a controller id") from None
         if cid not in self._by_id:
             raise EmulatorError(f"fault target {cid} is not an emulated controller id")
         return [self._by_id[cid]]
@@ -228,24 +256,25 @@ class CanEmulator:
         return self.params.can.supply_voltage_v if bus_v is None else bus_v
 
     def _motor_voltages(self) -> list[float]:
-        volts = [0.0, 0.0, 0.0]
+        volts = [0.0] * self.N_WHEELS
         for c in self.controllers:
-            if not c.drives_plant:
+            if not c.drives_plant or c.STEER:
                 continue
             if c.command_timeout(self.t_s, self.command_timeout_s):
                 self.counters["command_timeouts"] += 1
-            volts[c.wheel] = c.motor_voltage(float(self._snap.joint_velocity[2 + c.wheel]), self._bus_voltage(c))
+            volts[c.wheel] = c.motor_voltage(float(self._snap.joint_velocity[self.WHEEL_Q0 + c.wheel]),
+                                             self._bus_voltage(c))
         return volts
 
     def _advance(self) -> None:
         dt = self.plant.dt
         hold_s = self.controller_class.VOLTAGE_HOLD_S
         if hold_s is None:
-            self.plant.set_voltages(self._motor_voltages())
+            self._apply_inputs()
             self.plant.advance_to(self.t_s, max_steps=100000)
         else:
             while self.plant.t + dt <= self.t_s + 1e-9:  # zero-order hold of the voltage for hold_s
-                self.plant.set_voltages(self._motor_voltages())
+                self._apply_inputs()
                 target = min(self.t_s, self.plant.t + hold_s)
                 n, _ = self.plant.advance_to(target, max_steps=100000)
                 if n == 0:
@@ -281,11 +310,7 @@ class CanEmulator:
 
     def _emit_one(self, c: EmulatedController, kind: str) -> None:
         """One feedback frame of ``kind`` from the plant's state now."""
-        s = self._snap
-        k = c.wheel
-        w = PlantWheel(position_rad=float(s.joint_position[2 + k]), velocity_rad_s=float(s.joint_velocity[2 + k]),
-                       current_a=float(s.current[k]), voltage_v=float(s.voltage[k]))
-        kind_id, data = c.feedback(kind, w, self._bus_voltage(c))
+        kind_id, data = c.feedback(kind, self._plant_wheel(c), self._bus_voltage(c))
         f = self._links[c.cid]
         if f.silent:
             return

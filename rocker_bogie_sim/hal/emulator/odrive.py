@@ -138,3 +138,50 @@ class OdriveController(EmulatedController):
         torque = self.motor_torque_nm(self.params.motor.gear_ratio * wheel_rad_s) if self.armed() else 0.0
         return {**super().status(wheel_rad_s), "torque_nm": torque, "vel_setpoint_rev_s": self.vel_setpoint_rev_s,
                 "axis_state": self.axis_state, "axis_error": self.axis_error}
+
+
+class OdriveSteerController(OdriveController):
+    """An ODrive steering axis of the spatial rover in position control: Set_Input_Pos (motor turns)
+    sets the servo's target, ``turns x 2 pi / gear_ratio`` rad at the steering axis; the plant's
+    servo model (rate and torque limits) drives the angle there. The encoder estimates report the
+    steering motor (angle x gear_ratio / 2 pi turns). Disarmed (IDLE, an error, another control
+    mode), the servo holds the angle it has (the plant's servo has no limp mode)."""
+
+    STEER: ClassVar[bool] = True
+
+    def __init__(self, cid: int, wheel: int, drives_plant: bool, params: RoverParams, gear_ratio: float) -> None:
+        super().__init__(cid, wheel, drives_plant, params)
+        self.gear_ratio = gear_ratio
+        self.pos_setpoint_rev = 0.0
+        self.positions_rx = 0
+
+    def on_command(self, cmd: int, data: bytes, t_s: float) -> bool:
+        if cmd == can_odrive.SET_INPUT_POS:
+            self.pos_setpoint_rev, _, _ = can_odrive.decode_set_input_pos(data)
+            self.positions_rx += 1
+        return super().on_command(cmd, data, t_s)
+
+    def armed(self) -> bool:
+        return self.axis_state == can_odrive.AXIS_STATE_CLOSED_LOOP_CONTROL \
+            and self.control_mode == can_odrive.CONTROL_MODE_POSITION
+
+    def _output_zero(self) -> bool:
+        return not self.armed()
+
+    def steer_target_rad(self, angle_rad: float) -> float:
+        return self.pos_setpoint_rev * 2.0 * math.pi / self.gear_ratio if self.armed() else angle_rad
+
+    def motor_voltage(self, wheel_rad_s: float, v_bus: float) -> float:
+        return 0.0
+
+    def feedback(self, kind: str, w: PlantWheel, v_bus: float) -> tuple[int, bytes]:
+        if kind == "encoder":
+            scale = self.gear_ratio / (2.0 * math.pi)
+            return can_odrive.GET_ENCODER_ESTIMATES, can_odrive.encode_encoder_estimates(
+                w.position_rad * scale, w.velocity_rad_s * scale)
+        if kind == "iq":
+            return can_odrive.GET_IQ, can_odrive.encode_iq(0.0, 0.0)
+        return super().feedback(kind, w, v_bus)
+
+    def status(self, wheel_rad_s: float) -> dict[str, Any]:
+        return {**super().status(wheel_rad_s), "torque_nm": 0.0}

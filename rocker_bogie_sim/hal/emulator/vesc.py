@@ -71,3 +71,50 @@ class VescController(EmulatedController):
 
     def status(self, wheel_rad_s: float) -> dict[str, Any]:
         return {**super().status(wheel_rad_s), "duty": self.duty}
+
+
+class VescSteerController(VescController):
+    """A VESC steering servo of the spatial rover in position mode: SET_POS (degrees of the PID's
+    encoder on the steering axis, 0 ... 360) sets the servo's target; the plant's servo model drives
+    the angle there. STATUS_4's PID position reports the angle (0 ... 360 degrees). Any other command,
+    or no command for ``command_timeout_s``, releases it: it holds the angle it has (the plant's servo
+    has no limp mode)."""
+
+    STEER: ClassVar[bool] = True
+
+    def __init__(self, cid: int, wheel: int, drives_plant: bool, params: RoverParams, gear_ratio: float) -> None:
+        super().__init__(cid, wheel, drives_plant, params)
+        self.pos_deg: float | None = None  # the newest SET_POS; None: released
+        self.positions_rx = 0
+
+    def on_command(self, cmd: int, data: bytes, t_s: float) -> bool:
+        self.duty = 0.0
+        if cmd == can_vesc.SET_POS:
+            self.pos_deg = can_vesc.decode_set_pos(data)
+            self.positions_rx += 1
+            return False
+        self.pos_deg = None
+        return True
+
+    def command_timeout(self, t_s: float, timeout_s: float) -> bool:
+        if t_s - self.last_cmd_s > timeout_s and self.pos_deg is not None:
+            self.pos_deg = None
+            self.zero_since_s = t_s
+            return True
+        return False
+
+    def steer_target_rad(self, angle_rad: float) -> float:
+        return angle_rad if self.pos_deg is None else can_vesc.pid_pos_deg_to_angle(self.pos_deg)
+
+    def motor_voltage(self, wheel_rad_s: float, v_bus: float) -> float:
+        return 0.0
+
+    def feedback(self, kind: str, w: PlantWheel, v_bus: float) -> tuple[int, bytes]:
+        if kind == "STATUS":
+            return can_vesc.STATUS, can_vesc.encode_status(can_vesc.Status(0.0, 0.0, 0.0))
+        if kind == "STATUS_4":
+            return can_vesc.STATUS_4, can_vesc.encode_status_4(can_vesc.Status4(
+                TEMPERATURE_C, TEMPERATURE_C, 0.0, can_vesc.angle_to_pid_pos_deg(w.position_rad)))
+        if kind != "STATUS_5":
+            raise KeyError(f"VESC feedback '{kind}' is not emulated")
+        return can_vesc.STATUS_5, can_vesc.encode_status_5(can_vesc.Status5(0, v_bus))

@@ -17,7 +17,7 @@ from typing import Any
 
 from ...errors import ConfigError
 from ..loader import clip, load_yaml, show
-from ..params import RoverParams, check_keys, config_file, load_params
+from ..params import WHEEL_NAMES, WHEELS, RoverParams, check_keys, config_file, load_params
 
 SIDES = ("L", "R")
 """Left (+Y) and right (-Y) side."""
@@ -27,6 +27,13 @@ STEERED = ("A", "C")
 """Wheels with a corner-steering servo: front A and rear C (the middle wheels B are fixed)."""
 CORNERS = tuple(f"{w}{s}" for w in STEERED for s in SIDES)
 """The four steered wheels: AL, AR, CL, CR."""
+_SIDE_WORDS = {"L": "left", "R": "right"}
+DRIVE_NAMES = tuple(f"{WHEEL_NAMES[w]}_{_SIDE_WORDS[s]}" for w in WHEELS for s in SIDES)
+"""The six drive wheels by name, in the plant's order: front_left, front_right, ..., rear_right."""
+STEER_NAMES = tuple(f"{WHEEL_NAMES[c[0]]}_{_SIDE_WORDS[c[1]]}" for c in CORNERS)
+"""The four steered wheels by name: front_left, front_right, rear_left, rear_right."""
+MAX_CAN_ID = 253
+"""The largest controller id in ``can.drive_ids`` / ``can.steer_ids`` (VESC; an ODrive node takes 0 ... 63)."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +61,15 @@ class SteeringParams:
 
 
 @dataclass(frozen=True)
+class Can3DParams:
+    """The spatial rover's CAN controllers (``can:`` of the rover3d config; the CAN backends only)."""
+
+    drive_ids: tuple[int, ...]  # one drive controller per wheel, DRIVE_NAMES order
+    steer_ids: tuple[int, ...]  # one steering controller per corner, STEER_NAMES order
+    steer_gear_ratio: float  # steering motor turns per turn of the steering axis (the ODrive's encoder is on the motor)
+
+
+@dataclass(frozen=True)
 class Rover3DParams:
     planar: RoverParams
     """Each side's geometry in its plane, wheel, limits, motor, ground, bogie (the planar rover's)."""
@@ -61,6 +77,8 @@ class Rover3DParams:
     body: BodyParams
     links: Links3D
     steering: SteeringParams
+    can: Can3DParams | None = None
+    """The CAN controllers' ids (None: the config has no ``can:`` section; the sim backend needs none)."""
 
     @property
     def half_track_m(self) -> float:
@@ -92,6 +110,7 @@ RANGES: dict[str, tuple[float, float, bool]] = {
     "steering.position_gain_1_per_s": (0.0, 1e4, False),
     "steering.velocity_gain_nm_s_per_rad": (0.0, 1e6, False),
     "steering.steer_inertia_kg_m2": (0.0, 1e3, False),
+    "can.steer_gear_ratio": (0.0, 1e4, False),
 }
 """Every numeric field: (lo, hi, lo allowed); hi is allowed."""
 _SECTIONS: dict[str, Any] = {"body": BodyParams, "links": Links3D, "steering": SteeringParams}
@@ -122,7 +141,7 @@ def params3d_from_dict(tree: Any, base_dir: Path, planar: RoverParams | None = N
     to ``base_dir`` unless ``planar`` (the planar parameters) is given."""
     if not isinstance(tree, Mapping):
         raise ConfigError("rover3d config must be a mapping of sections (planar, track_width_m, body, ...)")
-    check_keys(tree, "", {"planar", "track_width_m", *_SECTIONS})
+    check_keys(tree, "", {"planar", "track_width_m", "can", *_SECTIONS})
     if "planar" not in tree:
         raise ConfigError("missing config field 'planar'")
     ref = tree["planar"]
@@ -143,9 +162,47 @@ def params3d_from_dict(tree: Any, base_dir: Path, planar: RoverParams | None = N
             raise ConfigError(f"config field '{section}' must be a mapping")
         check_keys(tree[section], section, set(cls.__dataclass_fields__))
         values[section] = cls(**{k: _number(tree, f"{section}.{k}") for k in cls.__dataclass_fields__})
-    params = Rover3DParams(planar=planar, track_width_m=_number(tree, "track_width_m"), **values)
+    can = _can3d(tree["can"]) if "can" in tree else None
+    params = Rover3DParams(planar=planar, track_width_m=_number(tree, "track_width_m"), can=can, **values)
     validate3d(params)
     return params
+
+
+def _ids(tree: Mapping[str, Any], key: str, names: tuple[str, ...]) -> tuple[int, ...]:
+    path = f"can.{key}"
+    if key not in tree:
+        raise ConfigError(f"missing config field '{path}'")
+    node = tree[key]
+    if not isinstance(node, Mapping):
+        raise ConfigError(f"config field '{path}' must map each wheel ({', '.join(names)}) to a controller id")
+    check_keys(node, path, set(names))
+    out = []
+    for name in names:
+        if name not in node:
+            raise ConfigError(f"missing config field '{path}.{name}'")
+        cid = node[name]
+        if isinstance(cid, bool) or not isinstance(cid, int) or not 0 <= cid <= MAX_CAN_ID:
+            raise ConfigError(f"config field '{path}.{name}' must be a controller id 0 ... {MAX_CAN_ID}, "
+                              f"got {show(cid)}")
+        out.append(cid)
+    return tuple(out)
+
+
+def _can3d(node: Any) -> Can3DParams:
+    """The ``can:`` section: ``drive_ids`` and ``steer_ids`` (wheel name -> id, every id once) and the
+    steering gear ratio."""
+    if not isinstance(node, Mapping):
+        raise ConfigError("config field 'can' must be a mapping (drive_ids, steer_ids, steer_gear_ratio)")
+    check_keys(node, "can", {"drive_ids", "steer_ids", "steer_gear_ratio"})
+    drive = _ids(node, "drive_ids", DRIVE_NAMES)
+    steer = _ids(node, "steer_ids", STEER_NAMES)
+    seen: dict[int, str] = {}
+    for path, cid in [*(("can.drive_ids." + n, i) for n, i in zip(DRIVE_NAMES, drive, strict=True)),
+                      *(("can.steer_ids." + n, i) for n, i in zip(STEER_NAMES, steer, strict=True))]:
+        if cid in seen:
+            raise ConfigError(f"config field '{path}' = {cid}: the id is already used by '{seen[cid]}'")
+        seen[cid] = path
+    return Can3DParams(drive, steer, _number({"can": node}, "can.steer_gear_ratio"))
 
 
 def validate3d(p: Rover3DParams) -> None:
