@@ -79,6 +79,9 @@ def _fault(text: str) -> tuple[float, str, str, float | None]:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--protocol", required=True, choices=("vesc", "odrive"), help="controller family to emulate")
+    p.add_argument("--model", choices=("planar", "spatial"), default="planar",
+                   help="planar (3 drive controllers) or spatial (6 drive and 4 steering controllers, the spatial "
+                        "plant; ids from the rover3d config's can: section unless --ids gives 10)")
     p.add_argument("--interface", default="udp_multicast",
                    help="python-can interface: udp_multicast (across processes), virtual, socketcan, ...")
     p.add_argument("--channel", help=f"bus channel ({'; '.join(f'{i}: {c}' for i, c in DEFAULT_CHANNEL.items())})")
@@ -87,16 +90,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         flag = "--" + name.replace("_", "-")
         p.add_argument(flag, type=_number(flag, int if o.integer else float), default=o.default,
                        metavar="ID" if name.endswith("_id") else None, help=f"{describe(o)}; default {o.default}")
-    p.add_argument("--ids", type=_ids, default=list(CAN["ids"].default), metavar="A,B,C",
+    p.add_argument("--ids", type=_ids, default=None, metavar="A,B,C",
                    help="controller ids, front, middle, rear (3, or 6 with the other side); default "
-                        + ",".join(str(i) for i in CAN["ids"].default))
+                        + ",".join(str(i) for i in CAN["ids"].default)
+                        + "; spatial: 6 drive (front_left ... rear_right) then 4 steering ids")
     p.add_argument("--feedback-rate-hz", type=_number("--feedback-rate-hz"), default=100.0,
                    help="cyclic feedback rate (100)")
     p.add_argument("--heartbeat-rate-hz", type=_number("--heartbeat-rate-hz"), default=10.0,
                    help="ODrive heartbeat rate (10, the firmware's)")
-    p.add_argument("--terrain", default="flat", metavar="SPEC", help="terrain spec, as for simulate (flat)")
+    p.add_argument("--terrain", default="flat", metavar="SPEC",
+                   help="terrain spec, as for simulate (flat; spatial: the 2.5D specs)")
     p.add_argument("--x-rear", type=_number("--x-rear"), default=0.0, metavar="X", help="rear wheel start x (m)")
-    p.add_argument("--config", metavar="FILE", help="rover YAML (default: the packaged config/rover.yaml)")
+    p.add_argument("--config", metavar="FILE",
+                   help="rover YAML (default: the packaged config/rover.yaml; spatial: config/rover3d.yaml)")
     p.add_argument("--duration", type=_number("--duration"), metavar="S",
                    help="stop after S seconds (default: run until quit)")
     p.add_argument("--fault", type=_fault, action="append", default=[], metavar="T:KIND[:WHEEL[:VALUE]]",

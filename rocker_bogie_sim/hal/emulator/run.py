@@ -10,6 +10,7 @@ import threading
 import time
 from typing import Any
 
+from ...params_schema import CAN
 from ..can_bus import default_channel, open_bus
 from .core import FAULT_KINDS, CanEmulator, EmulatorError
 
@@ -52,8 +53,17 @@ def run_cli(args: Any) -> int:
     from ...errors import RockerBogieError
     from ...physics.params import load_params
 
+    params3d = None
     try:
-        params = load_params(args.config)
+        if args.model == "spatial":
+            from ...physics.spatial.params3d import load_params3d
+            from .spatial import default_ids
+            params3d = load_params3d(args.config)
+            params = params3d.planar
+            ids = default_ids(params3d) if args.ids is None else args.ids
+        else:
+            params = load_params(args.config)
+            ids = list(CAN["ids"].default) if args.ids is None else args.ids
         channel = args.channel or default_channel(args.interface)
         faults = sorted(args.fault)
         for _, kind, _, _ in faults:
@@ -71,17 +81,23 @@ def run_cli(args: Any) -> int:
     signal.signal(signal.SIGTERM, _on_signal)
     signal.signal(signal.SIGINT, _on_signal)
     try:
-        emu = CanEmulator(args.protocol, bus, params, args.ids, terrain=args.terrain, x_rear_m=args.x_rear,
-                          feedback_rate_hz=args.feedback_rate_hz, heartbeat_rate_hz=args.heartbeat_rate_hz,
-                          angle_sensor_id=args.angle_sensor_id, seed=args.seed)
+        kwargs: dict[str, Any] = {
+            "terrain": args.terrain, "x_rear_m": args.x_rear, "feedback_rate_hz": args.feedback_rate_hz,
+            "heartbeat_rate_hz": args.heartbeat_rate_hz, "angle_sensor_id": args.angle_sensor_id, "seed": args.seed}
+        if params3d is not None:
+            from .spatial import SpatialCanEmulator
+            emu: CanEmulator = SpatialCanEmulator(args.protocol, bus, params3d, ids, **kwargs)
+        else:
+            emu = CanEmulator(args.protocol, bus, params, ids, **kwargs)
     except (RockerBogieError, EmulatorError) as exc:
         bus.shutdown()
         print(f"rocker-bogie can-emulator: error: {exc}", file=sys.stderr)
         return 2
     lines: queue.Queue[str | None] = queue.Queue()
     threading.Thread(target=_stdin_lines, args=(lines,), daemon=True).start()
-    print(f"ready can-emulator protocol={args.protocol} interface={args.interface} channel={channel} "
-          f"ids={','.join(str(i) for i in args.ids)}", flush=True)
+    model = " model=spatial" if params3d is not None else ""
+    print(f"ready can-emulator protocol={args.protocol}{model} interface={args.interface} channel={channel} "
+          f"ids={','.join(str(i) for i in ids)}", flush=True)
     code = 0
     t0 = time.monotonic()
     tick = 0.001
