@@ -145,6 +145,9 @@ class PlantNode(Node):
         terrain = getattr(self.backend, "terrain", None)
         if self.spatial:
             from ..hal.tf import Scene3D
+            if terrain is None:  # hardware: the markers draw the ground the ``terrain`` parameter describes
+                from ..physics.spatial.terrain25d import parse_terrain25d
+                terrain = parse_terrain25d(c["terrain"])
             scene: Any = Scene3D(self.params3d, terrain)
         else:
             scene = Scene(self.params)

@@ -83,7 +83,7 @@ class CanEmulator:
         self.counters: dict[str, int] = {"frames_tx": 0, "frames_dropped": 0, "commands_rx": 0, "bad_frames": 0,
                                          "foreign_frames": 0, "command_timeouts": 0, "send_errors": 0}
         self.sent_by_kind: dict[str, int] = {}
-        self._snap = self.plant.snapshot()
+        self._snap_cache: Any = self.plant.snapshot()
         self._angle_due = 0.0
 
     # ----------------------------------------------------------------- the plant (the spatial emulator overrides)
@@ -111,6 +111,14 @@ class CanEmulator:
         return PlantWheel(position_rad=float(s.joint_position[self.WHEEL_Q0 + k]),
                           velocity_rad_s=float(s.joint_velocity[self.WHEEL_Q0 + k]),
                           current_a=float(s.current[k]), voltage_v=float(s.voltage[k]))
+
+    def _wheel_speed(self, k: int) -> float:
+        """Wheel ``k``'s speed (rad/s) at the newest refresh."""
+        return float(self._snap.joint_velocity[self.WHEEL_Q0 + k])
+
+    def _refresh(self) -> None:
+        """The plant's state after a hold period of the voltage (what ``_apply_inputs`` reads)."""
+        self._snap = self.plant.snapshot()
 
     def _apply_inputs(self) -> None:
         """The controllers' outputs to the plant's inputs (motor voltages; steering in the spatial emulator)."""
@@ -262,8 +270,7 @@ class CanEmulator:
                 continue
             if c.command_timeout(self.t_s, self.command_timeout_s):
                 self.counters["command_timeouts"] += 1
-            volts[c.wheel] = c.motor_voltage(float(self._snap.joint_velocity[self.WHEEL_Q0 + c.wheel]),
-                                             self._bus_voltage(c))
+            volts[c.wheel] = c.motor_voltage(self._wheel_speed(c.wheel), self._bus_voltage(c))
         return volts
 
     def _advance(self) -> None:
@@ -279,10 +286,21 @@ class CanEmulator:
                 n, _ = self.plant.advance_to(target, max_steps=100000)
                 if n == 0:
                     break
-                self._snap = self.plant.snapshot()
+                self._refresh()
         if not self.plant.healthy():
             raise EmulatorError(f"the plant blew up at t = {self.plant.t:.3f} s")
-        self._snap = self.plant.snapshot()
+        self._snap_cache = None  # the full snapshot is taken when a frame or the status needs it
+
+    @property
+    def _snap(self) -> Any:
+        """The plant's snapshot now (taken on first use after the plant moved)."""
+        if self._snap_cache is None:
+            self._snap_cache = self.plant.snapshot()
+        return self._snap_cache
+
+    @_snap.setter
+    def _snap(self, snap: Any) -> None:
+        self._snap_cache = snap
 
     # ----------------------------------------------------------------- feedback
     def _due(self, next_due: dict[str, float], kind: str, period_s: float) -> bool:
@@ -296,7 +314,6 @@ class CanEmulator:
         return True
 
     def _emit(self) -> None:
-        s = self._snap
         for c in self.controllers:
             f = self._links[c.cid]
             for kind, period_s in self._cyclic:
@@ -304,6 +321,7 @@ class CanEmulator:
                     self._emit_one(c, kind)
         if self.angle_sensor_id >= 0 and self.t_s + 1e-9 >= self._angle_due:
             self._angle_due = max(self._angle_due + self.feedback_period_s, self.t_s)
+            s = self._snap
             data = can_angle.encode_angles(float(s.joint_position[0]), float(s.joint_position[1]))
             self._send(can.Message(arbitration_id=self.angle_sensor_id, data=data, is_extended_id=False),
                        "angle_sensor")

@@ -50,6 +50,7 @@ class SpatialCanEmulator(CanEmulator):
         self.params3d = params3d
         self.steer_gear_ratio = params3d.can.steer_gear_ratio if params3d.can is not None else 1.0
         super().__init__(protocol, bus, params3d.planar, ids, **kwargs)
+        self._joints: tuple[list[float], list[float]] = (self._snap.joint_position, self._snap.joint_velocity)
 
     def _check_ids(self, ids: Sequence[int], max_id: int) -> None:
         if len(ids) != N_IDS or len(set(ids)) != len(ids) or any(not 0 <= i <= max_id for i in ids):
@@ -84,6 +85,16 @@ class SpatialCanEmulator(CanEmulator):
         return PlantWheel(position_rad=float(s.joint_position[q]), velocity_rad_s=float(s.joint_velocity[q]),
                           current_a=0.0, voltage_v=0.0)
 
+    def _refresh(self) -> None:  # the joints only, without the contact probes of a full snapshot (4x cheaper)
+        self._joints = self.plant.joint_state()
+
+    def _advance(self) -> None:
+        super()._advance()
+        self._joints = self.plant.joint_state()
+
+    def _wheel_speed(self, k: int) -> float:
+        return self._joints[1][self.WHEEL_Q0 + k]
+
     def _apply_inputs(self) -> None:
         self.plant.set_voltages(self._motor_voltages())
         targets = []
@@ -92,7 +103,7 @@ class SpatialCanEmulator(CanEmulator):
                 continue
             if c.command_timeout(self.t_s, self.command_timeout_s):
                 self.counters["command_timeouts"] += 1
-            targets.append(c.steer_target_rad(float(self._snap.joint_position[self.STEER_Q0 + c.wheel])))
+            targets.append(c.steer_target_rad(self._joints[0][self.STEER_Q0 + c.wheel]))
         self.plant.set_steering(targets)
 
     def status(self) -> dict[str, Any]:

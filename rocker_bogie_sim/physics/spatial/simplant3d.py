@@ -125,13 +125,11 @@ class SpatialSimPlant:
     def healthy(self) -> bool:
         return bool(np.all(np.isfinite(self.stepper.x)))
 
-    def snapshot(self) -> Snapshot3D:
+    def joint_state(self) -> tuple[list[float], list[float]]:
+        """(positions, velocities) of the JOINTS3D, from the state alone (no contact probes: cheap)."""
         x = self.stepper.x
-        pr = self.stepper.probes(self.u)
-        i, p = self._i, self._p
-        m = self.params.planar.motor
-        mass = self.params.body.mass_kg
-        w_body = tuple(float(x[i[f"p_I_J{a}"]]) / self._inertia[k] for k, a in enumerate("xyz"))
+        i = self._i
+        w_pitch = float(x[i["p_I_Jy"]]) / self._inertia[1]
         delta_rate = float(x[i["p_I_diff"]]) / self._i_diff
         delta = float(x[i["delta"]])
         theta_y = float(x[i["theta_y"]])
@@ -140,15 +138,25 @@ class SpatialSimPlant:
         for s in SIDES:  # beta = psi + theta_y - sign delta
             sg = SIDE_SIGN[s]
             pos.append(float(x[i[f"psi_{s}"]]) + theta_y - sg * delta)
-            vel.append(float(x[i[f"p_I_bogie{s}"]]) / self._i_bogie + w_body[1] - sg * delta_rate)
+            vel.append(float(x[i[f"p_I_bogie{s}"]]) / self._i_bogie + w_pitch - sg * delta_rate)
         for c in CORNERS:
             pos.append(float(x[i[f"sigma_{c}"]]))
             vel.append(float(x[i[f"p_I_s{c}"]]) / self._i_steer)
-        currents = [float(x[i[f"p_I_L{w}"]]) / m.inductance_h for w in WHEELS3D]
-        torques = [wheel_torque_nm(a, m) for a in currents]
         for w in WHEELS3D:
             pos.append(float(x[i[f"theta_{w}"]]))
             vel.append(float(x[i[f"p_I_w{w}"]]) / self._j_eq)
+        return pos, vel
+
+    def snapshot(self) -> Snapshot3D:
+        x = self.stepper.x
+        pr = self.stepper.probes(self.u)
+        i, p = self._i, self._p
+        m = self.params.planar.motor
+        mass = self.params.body.mass_kg
+        w_body = tuple(float(x[i[f"p_I_J{a}"]]) / self._inertia[k] for k, a in enumerate("xyz"))
+        pos, vel = self.joint_state()
+        currents = [float(x[i[f"p_I_L{w}"]]) / m.inductance_h for w in WHEELS3D]
+        torques = [wheel_torque_nm(a, m) for a in currents]
         q = np.array([x[i[f"q{k}"]] for k in range(4)], dtype=float)
         q /= float(np.linalg.norm(q))
         return Snapshot3D(
