@@ -90,10 +90,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         flag = "--" + name.replace("_", "-")
         p.add_argument(flag, type=_number(flag, int if o.integer else float), default=o.default,
                        metavar="ID" if name.endswith("_id") else None, help=f"{describe(o)}; default {o.default}")
-    p.add_argument("--ids", type=_ids, default=None, metavar="A,B,C",
+    p.add_argument("--ids", type=_ids, default=list(CAN["ids"].default), metavar="A,B,C",
                    help="controller ids, front, middle, rear (3, or 6 with the other side); default "
                         + ",".join(str(i) for i in CAN["ids"].default)
-                        + "; spatial: 6 drive (front_left ... rear_right) then 4 steering ids")
+                        + "; spatial: 6 drive (front_left ... rear_right) then 4 steering ids, default the "
+                          "rover3d config's can: ids")
     p.add_argument("--feedback-rate-hz", type=_number("--feedback-rate-hz"), default=100.0,
                    help="cyclic feedback rate (100)")
     p.add_argument("--heartbeat-rate-hz", type=_number("--heartbeat-rate-hz"), default=10.0,

@@ -48,10 +48,11 @@ def test_published_odrive_example(odrive_db):
 
 def test_dbc_ids_match_the_codec(vesc_db, odrive_db):
     for name, packet in (("SET_DUTY", 0), ("SET_CURRENT", 1), ("SET_CURRENT_BRAKE", 2), ("SET_RPM", 3),
-                         ("STATUS", 9), ("STATUS_4", 16), ("STATUS_5", 27)):
+                         ("SET_POS", 4), ("STATUS", 9), ("STATUS_4", 16), ("STATUS_5", 27)):
         assert vesc_db.get_message_by_name(name).frame_id == can_vesc.arbitration_id(0, packet)
     for name, cmd in (("Heartbeat", 0x001), ("Estop", 0x002), ("Get_Error", 0x003), ("Set_Axis_State", 0x007),
-                      ("Get_Encoder_Estimates", 0x009), ("Set_Controller_Mode", 0x00B), ("Set_Input_Vel", 0x00D),
+                      ("Get_Encoder_Estimates", 0x009), ("Set_Controller_Mode", 0x00B), ("Set_Input_Pos", 0x00C),
+                      ("Set_Input_Vel", 0x00D),
                       ("Set_Input_Torque", 0x00E), ("Get_Iq", 0x014), ("Get_Bus_Voltage_Current", 0x017),
                       ("Clear_Errors", 0x018), ("Get_Torques", 0x01C)):
         assert odrive_db.get_message_by_name(name).frame_id == can_odrive.arbitration_id(0, cmd)
@@ -184,3 +185,33 @@ def test_erpm_and_tachometer_conversions_closed_form():
     # one wheel revolution with 7 pole pairs and gear 10 is 70 electrical revolutions = 420 tachometer counts
     assert can_vesc.tacho_to_wheel_rad(420, 7, 10.0) == pytest.approx(2 * math.pi)
     assert can_vesc.wheel_rad_to_tacho(2 * math.pi + 1e-9, 7, 10.0) == 420
+
+
+def test_steering_position_commands_against_dbc(odrive_db, vesc_db):
+    """The docs' examples: 0.3 rad with the steering gear ratio 50 on ODrive node 7 (Set_Input_Pos, turns) and
+    on VESC 7 (SET_POS, degrees); and the angle <-> PID position (0 ... 360 degrees) round trip."""
+    turns = 0.3 * 50 / (2 * math.pi)
+    assert can_odrive.arbitration_id(7, can_odrive.SET_INPUT_POS) == 0x0EC
+    data = can_odrive.encode_set_input_pos(turns)
+    assert data == bytes.fromhex("ebc9184000000000")
+    msg = odrive_db.get_message_by_name("Set_Input_Pos")
+    assert msg.frame_id == can_odrive.SET_INPUT_POS and msg.encode(
+        {"Input_Pos": turns, "Vel_FF": 0.0, "Torque_FF": 0.0}) == data
+    assert msg.decode(can_odrive.encode_set_input_pos(-1.5, 0.25, -0.125)) == pytest.approx(
+        {"Input_Pos": -1.5, "Vel_FF": 0.25, "Torque_FF": -0.125})
+    assert can_odrive.decode_set_input_pos(data)[0] == pytest.approx(turns, rel=1e-7)
+    deg = math.degrees(0.3)
+    assert can_vesc.arbitration_id(7, can_vesc.SET_POS) == 0x407
+    assert can_vesc.encode_set_pos(deg) == bytes.fromhex("0106477e")
+    vmsg = vesc_db.get_message_by_name("SET_POS")
+    assert vmsg.is_extended_frame and vmsg.frame_id == can_vesc.arbitration_id(0, can_vesc.SET_POS)
+    assert vmsg.decode(can_vesc.encode_set_pos(deg))["pos"] == pytest.approx(deg, abs=1e-6)
+    for a in (0.0, 0.3, -0.3, 1.5708, -1.5708, math.pi):
+        pos = can_vesc.angle_to_pid_pos_deg(a)
+        assert 0.0 <= pos < 360.0
+        assert can_vesc.pid_pos_deg_to_angle(pos) == pytest.approx(a if a != -math.pi else math.pi, abs=1e-12)
+    assert can_vesc.angle_to_pid_pos_deg(-0.3) == pytest.approx(360.0 - deg)
+    with pytest.raises(FrameError):
+        can_odrive.encode_set_input_pos(1.0, 40.0)  # 40 rev/s does not fit int16 x 0.001
+    with pytest.raises(FrameError):
+        can_vesc.encode_set_pos(math.nan)

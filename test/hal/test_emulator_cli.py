@@ -51,6 +51,8 @@ def test_duration_and_scheduled_fault():
     (["--protocol", "odrive", "--interface", "virtual", "--ids", "1,2,99"], "different ids 0 ... 63"),
     (["--protocol", "vesc", "--interface", "virtual", "--fault", "1:melt"], "--fault kind 'melt' is unknown"),
     (["--protocol", "vesc", "--interface", "nosuchbus"], "cannot open CAN bus interface 'nosuchbus'"),
+    (["--protocol", "odrive", "--model", "spatial", "--interface", "virtual", "--ids", "1,2,3,4"],
+     "ids [1, 2, 3, 4]: give 10 different ids 0 ... 63 (six drive controllers"),
     (["--protocol", "vesc", "--interface", "virtual", "--feedback-rate-hz", "0"],
      "argument --feedback-rate-hz: '0' is out of range [1, 1000]"),
 ])

@@ -60,10 +60,10 @@ def run_cli(args: Any) -> int:
             from .spatial import default_ids
             params3d = load_params3d(args.config)
             params = params3d.planar
-            ids = default_ids(params3d) if args.ids is None else args.ids
+            ids = default_ids(params3d) if args.ids == list(CAN["ids"].default) else args.ids  # not given: the config's
         else:
             params = load_params(args.config)
-            ids = list(CAN["ids"].default) if args.ids is None else args.ids
+            ids = args.ids
         channel = args.channel or default_channel(args.interface)
         faults = sorted(args.fault)
         for _, kind, _, _ in faults:
