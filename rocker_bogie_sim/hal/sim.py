@@ -18,29 +18,15 @@ import math
 from typing import TYPE_CHECKING, Any
 
 from ..errors import TerrainError
-from ..params_schema import PLANT, bounds
 from ..physics.plant import SimPlant
 from ..physics.terrain import Terrain, parse_terrain
 from .base import Backend, Feedback, State, WheelFeedback
 from .errors import BackendConfigError, LifecycleError
+from .sim_options import OPTIONS, _number, _option
 
 if TYPE_CHECKING:
     from ..physics.params import RoverParams
 
-OPTIONS = ("terrain", "physics_rate_hz", "x_rear_m", "supply_v")
-
-
-def _number(options: dict[str, Any], key: str, default: float, lo: float, hi: float) -> float:
-    value = options.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or not lo <= value <= hi:
-        raise BackendConfigError(f"sim option '{key}' = {value!r} must be a number in [{lo:g}, {hi:g}]")
-    return float(value)
-
-
-def _option(options: dict[str, Any], key: str) -> float:
-    """An option that is also a plant node parameter: its default and range from the schema."""
-    return _number(options, key, PLANT[key].default, *bounds(PLANT[key]))
 
 
 class SimBackend(Backend):

@@ -23,7 +23,7 @@ from ..physics.spatial.simplant3d import STEERED_NAMES, WHEEL_NAMES3D, SpatialSi
 from ..physics.spatial.terrain25d import Terrain25D, parse_terrain25d
 from .base import Backend, Feedback, State, WheelFeedback
 from .errors import BackendConfigError, LifecycleError
-from .sim import OPTIONS, _number, _option
+from .sim_options import OPTIONS, _number, _option
 
 STEERED = STEERED_NAMES
 

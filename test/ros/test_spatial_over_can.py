@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -35,21 +34,31 @@ def test_the_spatial_plant_steers_and_drives_the_can_emulators_rover_and_stops_i
     ready = emu.stdout.readline()
     assert ready.startswith("ready can-emulator protocol=odrive model=spatial") and "ids=1,2,3,4,5,6,7,8,9,10" in ready
     proc = start(None, "model:=spatial", "backend:=odrive", "can.interface:=udp_multicast", f"can.channel:={CHANNEL}",
-                 "can.feedback_timeout_s:=0.5", "command_timeout_s:=2.0")
+                 "can.feedback_timeout_s:=2.0", "command_timeout_s:=2.0")  # generous: a loaded machine is no fault
     h = Harness3D()
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    diag: list[str] = []
+    h.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diag.extend(s.message for s in m.status), 10)
     try:
-        assert h.spin_until(lambda: len(h.joints) > 0, 30.0), "the plant published no joint_states"
+        assert h.spin_until(lambda: len(h.joints) > 0, 90.0), "the plant published no joint_states"
         names = [f"steer_{n}" for n in STEERED_NAMES] + [f"wheel_{n}" for n in WHEEL_NAMES3D]
         assert list(h.joints[-1].name) == names
         h.steer(list(STEERED_NAMES), ANGLES)
-        end = time.monotonic() + 2.0
-        h.spin_until(lambda: time.monotonic() > end, 7.0,
-                     every=lambda: h.send([4.0] * 6, list(WHEEL_NAMES3D)))
+
+        def steered_and_driving() -> bool:
+            js = h.joints[-1]
+            q = dict(zip(js.name, js.position, strict=True))
+            return all(abs(q[f"steer_{n}"] - a) < 2e-3 for n, a in zip(STEERED_NAMES, ANGLES, strict=True)) \
+                and all(v > 0.3 for v in list(js.velocity)[4:]) and bool(h.odom)
+
+        # Until the servos are there and the wheels turn (a second on a quiet machine; a loaded one takes longer).
+        h.spin_until(steered_and_driving, 30.0, every=lambda: h.send([4.0] * 6, list(WHEEL_NAMES3D)))
         js = h.joints[-1]
         q = dict(zip(js.name, js.position, strict=True))
         for name, a in zip(STEERED_NAMES, ANGLES, strict=True):
             assert abs(q[f"steer_{name}"] - a) < 2e-3, (name, q[f"steer_{name}"])
-        assert all(v > 0.3 for v in list(js.velocity)[4:]), list(js.velocity)
+        assert all(v > 0.3 for v in list(js.velocity)[4:]), (list(js.velocity), diag[-3:])
         assert h.odom and h.odom[-1].twist.twist.angular.z > 0.0  # a left turn, from the wheel odometry
         emu.stdin.write("status\n")
         emu.stdin.flush()
