@@ -7,6 +7,7 @@ be read, a parameter rclpy or the node refuses) print one line and give status 2
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import re
 import signal
 import subprocess
@@ -17,10 +18,16 @@ from typing import Any, NoReturn
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import NameValidationException, ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.utilities import remove_ros_args
 
 from ..errors import RockerBogieError
+
+SPIN_WAKE_S = 0.25
+"""The executor's longest wait (s). rclpy's signal handler shuts the context down and wakes the
+executor's wait, but a wake-up can be lost (measured: 1 plant in 12 never returned from an unbounded
+wait after SIGTERM, its context already shut down); a bounded wait sees the shut-down context within
+this time."""
 
 STARTUP_ERRORS = (RockerBogieError, ParameterException, NameValidationException, RCLError)
 """What building a node raises on bad arguments or parameters."""
@@ -95,14 +102,18 @@ def run_node(make: Callable[[], Any], prog: str, args: list[str] | None = None, 
         return int(exc.code or 0)
     if not init(prog, argv):
         return 2
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # `kill -USR1 PID`: every thread's stack on stderr
     try:
         node = make()
     except STARTUP_ERRORS as exc:
         print(f"{prog}: error: {startup_problem(exc)}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while node.context.ok():
+            executor.spin_once(timeout_sec=SPIN_WAKE_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
@@ -115,6 +126,7 @@ def run_node(make: Callable[[], Any], prog: str, args: list[str] | None = None, 
             node.stop()
         except Exception:  # the context may be gone already: nothing more to send
             pass
+        executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
