@@ -50,6 +50,20 @@ def _rate(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.gradient(y, t) if len(t) > 1 else np.zeros_like(y)
 
 
+def status_messages(header: dict[str, Any], t_s: float, ticks: int, real_time_factor: float | None,
+                    message: str) -> dict[str, dict[str, Any]]:
+    """The once-a-second /plant_status and /diagnostics of an offline bag, at sim time ``t_s``."""
+    rtf = real_time_factor if real_time_factor is not None else 0.0
+    return {
+        "/plant_status": {"header": header, "backend": "offline", "sim_time": t_s, "real_time_factor": rtf,
+                          "ticks": ticks},
+        "/diagnostics": {"header": header, "status": [{
+            "level": 0, "name": "plant", "hardware_id": "offline", "message": message,
+            "values": [{"key": "sim_time_s", "value": f"{t_s:.3f}"},
+                       {"key": "real_time_factor", "value": f"{rtf:.3f}"}]}]},
+    }
+
+
 def write_offline_bag(path: str | Path, traj: dict[str, np.ndarray], extra: dict[str, np.ndarray],
                       params: RoverParams, voltages: np.ndarray, info: dict[str, str], storage: str = "mcap",
                       real_time_factor: float | None = None, store: Any = None) -> dict[str, Any]:
@@ -124,13 +138,7 @@ def write_offline_bag(path: str | Path, traj: dict[str, np.ndarray], extra: dict
         }
         if tk >= next_status or k == n - 1:
             next_status += 1.0
-            rtf = real_time_factor if real_time_factor is not None else 0.0
-            msgs["/plant_status"] = {"header": header, "backend": "offline", "sim_time": tk, "real_time_factor": rtf,
-                                     "ticks": k}
-            msgs["/diagnostics"] = {"header": header, "status": [{
-                "level": 0, "name": "plant", "hardware_id": "offline", "message": "offline simulation",
-                "values": [{"key": "sim_time_s", "value": f"{tk:.3f}"},
-                           {"key": "real_time_factor", "value": f"{rtf:.3f}"}]}]}
+            msgs.update(status_messages(header, tk, k, real_time_factor, "offline simulation"))
         for topic, msg in msgs.items():
             bag.write(topic, ts, conv(PLANT_TOPICS[topic], msg))
     return bag.close()

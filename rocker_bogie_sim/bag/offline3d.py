@@ -22,7 +22,7 @@ from ..physics.spatial.run3d import SpatialRun
 from ..physics.spatial.simplant3d import JOINTS3D, STEERED_NAMES, WHEEL_NAMES3D, Measurements3D
 from ..physics.urdf import Transform, spatial_robot, urdf_text3d
 from .convert import Converter
-from .offline import _stamp, _transform
+from .offline import _stamp, _transform, status_messages
 from .types import PLANT_TOPICS, default_typestore
 from .writer import BagWriter
 
@@ -84,13 +84,7 @@ def write_offline_bag3d(path: str | Path, run: SpatialRun, params: Rover3DParams
         }
         if tk >= next_status or k == n - 1:
             next_status += 1.0
-            rtf = real_time_factor if real_time_factor is not None else 0.0
-            msgs["/plant_status"] = {"header": header, "backend": "offline", "sim_time": tk, "real_time_factor": rtf,
-                                     "ticks": k}
-            msgs["/diagnostics"] = {"header": header, "status": [{
-                "level": 0, "name": "plant", "hardware_id": "offline", "message": "offline simulation (spatial)",
-                "values": [{"key": "sim_time_s", "value": f"{tk:.3f}"},
-                           {"key": "real_time_factor", "value": f"{rtf:.3f}"}]}]}
+            msgs.update(status_messages(header, tk, k, real_time_factor, "offline simulation (spatial)"))
         for topic, msg in msgs.items():
             bag.write(topic, round(tk * 1e9), conv(PLANT_TOPICS[topic], msg))
     return bag.close()
