@@ -6,15 +6,13 @@ whole physics steps on simulated time; ``snapshot()`` returns what the node publ
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-import numpy as np
-
+from .fixed_step import FixedStepPlant
 from .motor import reflected_inertia_kg_m2, wheel_torque_nm
 from .params import WHEELS, RoverParams
 from .rover_model import build_model
-from .simulate import Stepper, start_state
+from .simulate import start_state
 from .terrain import Terrain
 
 JOINTS = ("rocker", "bogie", "wheel_front", "wheel_middle", "wheel_rear")
@@ -43,45 +41,22 @@ class Snapshot:
     voltage: list[float]
 
 
-class SimPlant:
+class SimPlant(FixedStepPlant):
     """Fixed-step bond-graph plant for the node."""
 
     def __init__(self, params: RoverParams, terrain: Terrain, physics_rate_hz: float, x_rear_m: float = 0.0) -> None:
         self.params = params
         self.terrain = terrain
-        self.dt = 1.0 / physics_rate_hz
         self.x_rear_m = x_rear_m
         self.model = build_model(params, terrain)
-        self._x0 = start_state(self.model, x_rear_m)
-        self.stepper = Stepper(self.model, self._x0, self.dt)
-        self.u = np.zeros(len(self.model.compiled.inputs))
+        super().__init__(self.model, start_state(self.model, x_rear_m), physics_rate_hz)
         self._idx = {s: i for i, s in enumerate(self.model.states)}
         probes = self.model.compiled.probes
         self._p = {name: probes.index(name) for name in probes}
         self._j_eq = reflected_inertia_kg_m2(params)
 
-    @property
-    def t(self) -> float:
-        return self.stepper.t
-
-    def reset(self) -> None:
-        self.stepper = Stepper(self.model, self._x0, self.dt)
-
     def set_voltages(self, volts: list[float]) -> None:
         self.u[:3] = volts
-
-    def advance_to(self, t_target: float, max_steps: int) -> tuple[int, bool]:
-        """Whole steps up to ``t_target``; returns (steps taken, True if capped by max_steps)."""
-        n = math.floor((t_target - self.stepper.t) / self.dt + 1e-9)
-        if n <= 0:
-            return 0, False
-        capped = n > max_steps
-        n = min(n, max_steps)
-        self.stepper.advance(n, self.u)
-        return n, capped
-
-    def healthy(self) -> bool:
-        return bool(np.all(np.isfinite(self.stepper.x)))
 
     def snapshot(self) -> Snapshot:
         x = self.stepper.x

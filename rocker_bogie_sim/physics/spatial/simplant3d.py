@@ -19,13 +19,12 @@ Wheels are named :func:`~.steering.wheel_name` (``front_left`` ...) in the order
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..fixed_step import FixedStepPlant
 from ..motor import reflected_inertia_kg_m2, wheel_torque_nm
-from ..simulate import Stepper
 from .kinematics3d import WHEELS3D, Joints3D
 from .params3d import CORNERS, SIDE_SIGN, SIDES, Rover3DParams
 from .plant3d import build_model3d
@@ -146,27 +145,17 @@ class Measurements3D:
             steer_command=[float(v) for v in u[6:10]])
 
 
-class SpatialSimPlant:
+class SpatialSimPlant(FixedStepPlant):
     """Fixed-step spatial bond-graph plant for the node (inputs held between steps)."""
 
     def __init__(self, params: Rover3DParams, terrain: Terrain25D, physics_rate_hz: float,
                  x_rear_m: float = 0.0) -> None:
         self.params = params
         self.terrain = terrain
-        self.dt = 1.0 / physics_rate_hz
         self.x_rear_m = x_rear_m
         self.model = build_model3d(params, terrain)
-        self._x0 = start_state3d(self.model, x_rear_m)
-        self.stepper = Stepper(self.model, self._x0, self.dt)  # type: ignore[arg-type]
-        self.u = np.zeros(len(self.model.compiled.inputs))
+        super().__init__(self.model, start_state3d(self.model, x_rear_m), physics_rate_hz)  # type: ignore[arg-type]
         self.measure = Measurements3D(params, self.model.compiled.states, self.model.compiled.probes)
-
-    @property
-    def t(self) -> float:
-        return self.stepper.t
-
-    def reset(self) -> None:
-        self.stepper = Stepper(self.model, self._x0, self.dt)  # type: ignore[arg-type]
 
     def set_voltages(self, volts: list[float]) -> None:
         """Six armature voltages (V), WHEELS3D order."""
@@ -175,19 +164,6 @@ class SpatialSimPlant:
     def set_steering(self, angles_rad: list[float]) -> None:
         """Four steering commands (rad), CORNERS order."""
         self.u[6:10] = angles_rad
-
-    def advance_to(self, t_target: float, max_steps: int) -> tuple[int, bool]:
-        """Whole steps up to ``t_target``; returns (steps taken, True if capped by max_steps)."""
-        n = math.floor((t_target - self.stepper.t) / self.dt + 1e-9)
-        if n <= 0:
-            return 0, False
-        capped = n > max_steps
-        n = min(n, max_steps)
-        self.stepper.advance(n, self.u)
-        return n, capped
-
-    def healthy(self) -> bool:
-        return bool(np.all(np.isfinite(self.stepper.x)))
 
     def joint_state(self) -> tuple[list[float], list[float]]:
         """(positions, velocities) of the JOINTS3D, from the state alone (no contact probes: cheap)."""
