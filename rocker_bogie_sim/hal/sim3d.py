@@ -21,57 +21,35 @@ from ..errors import ConfigError, TerrainError
 from ..physics.spatial.params3d import Rover3DParams
 from ..physics.spatial.simplant3d import STEERED_NAMES, WHEEL_NAMES3D, SpatialSimPlant
 from ..physics.spatial.terrain25d import Terrain25D, parse_terrain25d
-from .base import Backend, Feedback, State, WheelFeedback
-from .errors import BackendConfigError, LifecycleError
-from .sim_options import OPTIONS, _number, _option
+from .base import Feedback, State
+from .errors import BackendConfigError
+from .sim_base import PlantBackend
+from .sim_options import check_names, plant_options, terrain_option
 
 STEERED = STEERED_NAMES
 
 
-class SpatialSimBackend(Backend):
+class SpatialSimBackend(PlantBackend[SpatialSimPlant]):
     """Simulated six-wheeled rover with corner steering, on simulated time."""
 
     name = "sim"
-    simulated = True
     wheel_names = WHEEL_NAMES3D
     steered = STEERED_NAMES
 
     def __init__(self, params: Rover3DParams, terrain: Terrain25D, physics_rate_hz: float = 1000.0,
                  x_rear_m: float = 0.0, supply_v: float | None = None) -> None:
-        super().__init__()
+        super().__init__(terrain, physics_rate_hz, x_rear_m,
+                         params.planar.motor.nominal_voltage_v if supply_v is None else supply_v)
         self.params3d = params
-        self.terrain = terrain
-        self.physics_rate_hz = physics_rate_hz
-        self.x_rear_m = x_rear_m
-        self.supply_v = params.planar.motor.nominal_voltage_v if supply_v is None else supply_v
-        self._plant: SpatialSimPlant | None = None
 
     @classmethod
     def from_options(cls, params: Any, options: dict[str, Any]) -> SpatialSimBackend:
         if not isinstance(params, Rover3DParams):
             raise BackendConfigError("the spatial sim backend needs the spatial rover parameters (config/rover3d.yaml)")
-        unknown = sorted(set(options) - set(OPTIONS))
-        if unknown:
-            raise BackendConfigError(f"sim option '{unknown[0]}' is unknown; allowed: {', '.join(OPTIONS)}")
-        spec = options.get("terrain", "flat")
-        if isinstance(spec, Terrain25D):
-            terrain = spec
-        elif isinstance(spec, str):
-            try:
-                terrain = parse_terrain25d(spec)
-            except (TerrainError, ConfigError) as exc:
-                raise BackendConfigError(str(exc)) from None
-        else:
-            raise BackendConfigError(f"sim option 'terrain' = {spec!r} must be a terrain spec string")
-        return cls(params, terrain, physics_rate_hz=_option(options, "physics_rate_hz"),
-                   x_rear_m=_option(options, "x_rear_m"),
-                   supply_v=_number(options, "supply_v", params.planar.motor.nominal_voltage_v, 0.0, 1000.0))
-
-    @property
-    def plant(self) -> SpatialSimPlant:
-        if self._plant is None:
-            raise LifecycleError(f"backend '{self.name}': the plant exists only after configure()")
-        return self._plant
+        check_names(options)
+        terrain = terrain_option(options, Terrain25D, parse_terrain25d, (TerrainError, ConfigError))
+        rate_hz, x_rear_m, supply_v = plant_options(options, params.planar.motor.nominal_voltage_v)
+        return cls(params, terrain, physics_rate_hz=rate_hz, x_rear_m=x_rear_m, supply_v=supply_v)
 
     # ----------------------------------------------------------------- steering
     def steer(self, angles_rad: Sequence[float]) -> None:
@@ -89,34 +67,10 @@ class SpatialSimBackend(Backend):
         self._plant = SpatialSimPlant(self.params3d, self.terrain, self.physics_rate_hz, self.x_rear_m)
 
     def _write(self, volts: tuple[float, ...]) -> None:
-        self.plant.set_voltages(list(volts))
+        super()._write(volts)
         self.plant.set_steering(self.steer_rad)
-
-    def _zero_outputs(self) -> None:
-        if self._plant is not None:
-            self._plant.set_voltages([0.0] * len(self.wheel_names))
-
-    def _update(self, t_s: float, max_steps: int) -> bool:
-        _, capped = self.plant.advance_to(t_s, max_steps=max_steps)
-        return capped
 
     def _read(self) -> Feedback:
         s = self.plant.snapshot()
-        n = len(self.wheel_names)
-        first = len(s.joint_position) - n
-        wheels = tuple(WheelFeedback(position_rad=s.joint_position[first + k],
-                                     velocity_rad_s=s.joint_velocity[first + k], current_a=s.current[k],
-                                     bus_voltage_v=self.supply_v, temperature_c=math.nan) for k in range(n))
-        return Feedback(t_s=s.t, wheels=wheels, fault=self.fault, snapshot=s,
+        return Feedback(t_s=s.t, wheels=self._wheel_feedback(s), fault=self.fault, snapshot=s,
                         commanded_v=tuple(s.voltage))
-
-    def _time(self) -> float:
-        return self._plant.t if self._plant is not None else 0.0
-
-    def reset(self) -> None:
-        """Put the rover back at rest at ``x_rear_m``, simulated time 0 (the commands stay)."""
-        self._require({State.INACTIVE, State.ACTIVE, State.FAULT}, "reset")
-        self.plant.reset()
-
-    def healthy(self) -> bool:
-        return self._plant is None or self._plant.healthy()
