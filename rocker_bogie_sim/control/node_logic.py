@@ -37,7 +37,7 @@ from collections.abc import Sequence
 
 from .laws import Law
 from .measurements import Measurements, world_acceleration_m_s2
-from .wheel import MAX_DT_PERIODS, twist_problem, wheel_speeds
+from .wheel import EventClock, twist_problem, wheel_speeds
 
 WHEEL_JOINTS = ("wheel_front", "wheel_middle", "wheel_rear")
 LINK_JOINTS = ("rocker", "bogie")
@@ -50,23 +50,19 @@ def _finite(values: Sequence[float], names: Sequence[str], what: str) -> str | N
     return None
 
 
-class LawController:
+class LawController(EventClock):
     """A law behind input checks, timeouts and holds (times in s on the caller's monotonic clock)."""
 
     def __init__(self, law: Law, period_s: float, cmd_timeout_s: float, joint_states_timeout_s: float,
                  imu_timeout_s: float) -> None:
+        super().__init__(period_s, joint_states_timeout_s)
         self.set_law(law)
-        self.period_s = period_s
-        self.max_dt_s = MAX_DT_PERIODS * period_s
         self.cmd_timeout_s = cmd_timeout_s
-        self.joint_states_timeout_s = joint_states_timeout_s
         self.imu_timeout_s = imu_timeout_s
         self.target_m_s = 0.0
         self.last_cmd_s = -math.inf
         self.wheels: list[float] | None = None
         self.links = (0.0, 0.0, 0.0, 0.0)  # rocker, bogie angles; rates
-        self.last_joints_s = -math.inf
-        self.joints_valid = False
         self.imu_reading: tuple[float, float, float, float] | None = None
         self.last_imu_s = -math.inf
         self.imu_valid = False
@@ -76,9 +72,6 @@ class LawController:
         self.imu_rejected = 0
         self.motors_rejected = 0
         self.held_ticks = 0
-        self.t_s = 0.0
-        self._last_event_s: float | None = None
-        self._last_tick_t_s: float | None = None
         self.joints_stamp_s: float | None = None
         """The stamp of the last valid joint_states (s), None when unstamped."""
         self.imu_stamp_s: float | None = None
@@ -97,12 +90,6 @@ class LawController:
     @property
     def measurements_rejected(self) -> int:
         return self.joints_rejected + self.imu_rejected + self.motors_rejected
-
-    def _advance(self, now_s: float) -> float:
-        if self._last_event_s is not None:
-            self.t_s += min(max(now_s - self._last_event_s, 0.0), self.max_dt_s)
-        self._last_event_s = now_s
-        return self.t_s
 
     # ----------------------------------------------------------------- inputs
     def command(self, linear: Sequence[float], angular: Sequence[float], now_s: float) -> str | None:
@@ -201,11 +188,9 @@ class LawController:
         """Why the wheels are held at 0 V (one line), or None while the law runs."""
         if self.waiting() is not None:
             return None
-        if not self.joints_valid:
-            return "the last joint_states was rejected"
-        age = self.t_s - self.last_joints_s
-        if age > self.joint_states_timeout_s:
-            return f"no valid joint_states for {age:.3g} s"
+        joints = self._joints_hold()
+        if joints is not None:
+            return joints
         if self.needs_imu:
             if not self.imu_valid:
                 return "the last imu reading was rejected"
@@ -228,8 +213,7 @@ class LawController:
 
     def tick(self, now_s: float) -> list[float] | None:
         """The wheel voltages to publish now, or None before the first valid inputs."""
-        t = self._advance(now_s)
-        previous, self._last_tick_t_s = self._last_tick_t_s, t
+        _, clock_dt = self._tick_clock(now_s)
         stamp, previous_stamp = self.joints_stamp_s, self._last_tick_stamp_s
         self._last_tick_stamp_s = stamp
         if self.waiting() is not None:
@@ -240,7 +224,7 @@ class LawController:
         if stamp is not None and previous_stamp is not None and stamp >= previous_stamp:
             dt = min(stamp - previous_stamp, self.joint_states_timeout_s)  # the measurements' time
         else:
-            dt = self.period_s if previous is None else min(t - previous, self.max_dt_s)
+            dt = clock_dt
         self.law_t_s += dt
         volts = list(self.law.update(self.measurements(), dt))
         if not all(math.isfinite(u) for u in volts):  # the laws clamp; never send a non-finite number

@@ -29,14 +29,14 @@ from collections.abc import Sequence
 from ..physics.spatial.params3d import CORNERS, SIDE_SIGN, Rover3DParams
 from ..physics.spatial.simplant3d import STEERED_NAMES, WHEEL_NAMES3D
 from ..physics.spatial.steering import SteeringError, corner_steering
-from .wheel import MAX_DT_PERIODS, WheelPI, wheel_speeds
+from .wheel import EventClock, WheelPI, wheel_speeds
 
 SPATIAL_MODES = ("speed", "skid")
 WHEEL_JOINTS3D = tuple(f"wheel_{name}" for name in WHEEL_NAMES3D)
 WHEELS3D = ("AL", "AR", "BL", "BR", "CL", "CR")  # the order of WHEEL_NAMES3D
 
 
-class SpatialController:
+class SpatialController(EventClock):
     """cmd_vel and joint_states in, (six volts, four steering angles) out; times on the caller's clock (s)."""
 
     def __init__(self, params: Rover3DParams, mode: str, period_s: float, cmd_timeout_s: float,
@@ -44,33 +44,21 @@ class SpatialController:
                  voltage_limit_v: float = 12.0) -> None:
         if mode not in SPATIAL_MODES:
             raise ValueError(f"mode '{mode}' is not a spatial mode; use one of {', '.join(SPATIAL_MODES)}")
+        super().__init__(period_s, joint_states_timeout_s)
         self.params, self.mode = params, mode
         m = params.planar.motor
         self.kff = m.back_emf_v_s_per_rad * m.gear_ratio
         self.loops = [WheelPI(kp, ki, self.kff, voltage_limit_v) for _ in WHEELS3D]
-        self.period_s = period_s
-        self.max_dt_s = MAX_DT_PERIODS * period_s
-        self.cmd_timeout_s, self.joint_states_timeout_s = cmd_timeout_s, joint_states_timeout_s
+        self.cmd_timeout_s = cmd_timeout_s
         self.target = (0.0, 0.0)  # v (m/s), yaw rate (rad/s)
         self.last_cmd_s = -math.inf
         self.wheels: list[float] | None = None
-        self.last_joints_s = -math.inf
-        self.joints_valid = False
         self.cmd_rejected = self.joints_rejected = self.held_ticks = 0
         self.steer_rad = [0.0] * len(CORNERS)
-        self.t_s = 0.0
-        self._last_event_s: float | None = None
-        self._last_tick_t_s: float | None = None
 
     def set_gains(self, kp: float, ki: float, voltage_limit_v: float) -> None:
         for loop in self.loops:
             loop.kp, loop.ki, loop.limit = kp, ki, voltage_limit_v
-
-    def _advance(self, now_s: float) -> float:
-        if self._last_event_s is not None:
-            self.t_s += min(max(now_s - self._last_event_s, 0.0), self.max_dt_s)
-        self._last_event_s = now_s
-        return self.t_s
 
     # ----------------------------------------------------------------- inputs
     def command(self, linear: Sequence[float], angular: Sequence[float], now_s: float) -> str | None:
@@ -107,12 +95,7 @@ class SpatialController:
     def holding(self) -> str | None:
         if self.wheels is None:
             return None
-        if not self.joints_valid:
-            return "the last joint_states was rejected"
-        age = self.t_s - self.last_joints_s
-        if age > self.joint_states_timeout_s:
-            return f"no valid joint_states for {age:.3g} s"
-        return None
+        return self._joints_hold()
 
     def targets(self) -> tuple[list[float], list[float]]:
         """(six wheel speeds in rad/s, four steering angles in rad) for the current target."""
@@ -128,14 +111,12 @@ class SpatialController:
     def tick(self, now_s: float) -> tuple[list[float], list[float]] | None:
         """(volts in WHEEL_NAMES3D order, steering angles in STEERED_NAMES order), or None before the
         first joint_states."""
-        t = self._advance(now_s)
-        previous, self._last_tick_t_s = self._last_tick_t_s, t
+        _, dt = self._tick_clock(now_s)
         if self.wheels is None:
             return None
         if self.holding() is not None:
             self.held_ticks += 1
             return [0.0] * len(WHEELS3D), list(self.steer_rad)
-        dt = self.period_s if previous is None else min(max(t - previous, 0.0), self.max_dt_s)
         speeds, self.steer_rad = self.targets()
         volts = [loop.update(target, measured, dt)
                  for loop, target, measured in zip(self.loops, speeds, self.wheels, strict=True)]

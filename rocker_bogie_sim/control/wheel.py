@@ -1,7 +1,8 @@
 """The controller's building blocks without ROS (no rclpy here): the PI loop and the input checks.
 
 :class:`WheelPI` is the wheel-speed loop of the ``speed`` and ``coordinated`` laws (``laws.py``);
-:func:`twist_problem` and :func:`wheel_speeds` check what ``node_logic.LawController`` receives.
+:func:`twist_problem` and :func:`wheel_speeds` check what ``node_logic.LawController`` receives;
+:class:`EventClock` is the clock (and the joint_states hold) of both controllers, planar and spatial.
 Its rules, which the controller node follows:
 
 * a ``cmd_vel`` with any non-finite component, or a non-zero angular.z, is rejected and the
@@ -26,6 +27,47 @@ from collections.abc import Sequence
 
 MAX_DT_PERIODS = 5.0
 """The controller's clock advances at most this many control periods from one event to the next."""
+
+
+class EventClock:
+    """The controller's own clock (``t_s``, s), which every input and tick advances by the time
+    since the previous event on the caller's monotonic clock, at most ``MAX_DT_PERIODS`` periods
+    (a clock that went back advances nothing); and the joint_states hold that runs on it.
+    Shared by the planar (``node_logic.LawController``) and the spatial (``spatial.SpatialController``)
+    controllers."""
+
+    def __init__(self, period_s: float, joint_states_timeout_s: float) -> None:
+        self.period_s = period_s
+        self.max_dt_s = MAX_DT_PERIODS * period_s
+        self.joint_states_timeout_s = joint_states_timeout_s
+        self.t_s = 0.0
+        self._last_event_s: float | None = None
+        self._last_tick_t_s: float | None = None
+        self.last_joints_s = -math.inf
+        self.joints_valid = False
+
+    def _advance(self, now_s: float) -> float:
+        """Advance the clock to the event at ``now_s`` (s, the caller's clock); returns ``t_s``."""
+        if self._last_event_s is not None:
+            self.t_s += min(max(now_s - self._last_event_s, 0.0), self.max_dt_s)
+        self._last_event_s = now_s
+        return self.t_s
+
+    def _tick_clock(self, now_s: float) -> tuple[float, float]:
+        """Advance to a tick at ``now_s``: (``t_s``, the time since the previous tick on this clock, at
+        most ``max_dt_s``; one period at the first tick)."""
+        t = self._advance(now_s)
+        previous, self._last_tick_t_s = self._last_tick_t_s, t
+        return t, self.period_s if previous is None else min(t - previous, self.max_dt_s)
+
+    def _joints_hold(self) -> str | None:
+        """Why the wheels are held for the joint_states (rejected, or none valid for the timeout), or None."""
+        if not self.joints_valid:
+            return "the last joint_states was rejected"
+        age = self.t_s - self.last_joints_s
+        if age > self.joint_states_timeout_s:
+            return f"no valid joint_states for {age:.3g} s"
+        return None
 
 
 class WheelPI:
