@@ -189,15 +189,9 @@ class LawController(EventClock):
         if self.waiting() is not None:
             return None
         joints = self._joints_hold()
-        if joints is not None:
+        if joints is not None or not self.needs_imu:
             return joints
-        if self.needs_imu:
-            if not self.imu_valid:
-                return "the last imu reading was rejected"
-            age = self.t_s - self.last_imu_s
-            if age > self.imu_timeout_s:
-                return f"no valid imu for {age:.3g} s"
-        return None
+        return self._input_hold(self.imu_valid, self.last_imu_s, self.imu_timeout_s, "imu reading", "imu")
 
     def measurements(self) -> Measurements:
         assert self.wheels is not None

@@ -60,14 +60,18 @@ class EventClock:
         previous, self._last_tick_t_s = self._last_tick_t_s, t
         return t, self.period_s if previous is None else min(t - previous, self.max_dt_s)
 
+    def _input_hold(self, valid: bool, last_s: float, timeout_s: float, reading: str, name: str) -> str | None:
+        """Why the wheels are held for one input (the last ``reading`` was rejected, or no valid ``name``
+        came for ``timeout_s`` on this clock), or None."""
+        if not valid:
+            return f"the last {reading} was rejected"
+        age = self.t_s - last_s
+        return f"no valid {name} for {age:.3g} s" if age > timeout_s else None
+
     def _joints_hold(self) -> str | None:
-        """Why the wheels are held for the joint_states (rejected, or none valid for the timeout), or None."""
-        if not self.joints_valid:
-            return "the last joint_states was rejected"
-        age = self.t_s - self.last_joints_s
-        if age > self.joint_states_timeout_s:
-            return f"no valid joint_states for {age:.3g} s"
-        return None
+        """Why the wheels are held for the joint_states, or None."""
+        return self._input_hold(self.joints_valid, self.last_joints_s, self.joint_states_timeout_s,
+                                "joint_states", "joint_states")
 
 
 class WheelPI:
