@@ -153,14 +153,6 @@ def decode_set_input_pos(data: bytes) -> tuple[float, float, float]:
     return float(pos), vel / FF_SCALE, torque / FF_SCALE
 
 
-def encode_set_input_vel(vel_rev_s: float, torque_ff_nm: float) -> bytes:
-    return encode_pair("Set_Input_Vel", vel_rev_s, torque_ff_nm)
-
-
-def decode_set_input_vel(data: bytes) -> tuple[float, float]:
-    return _pair("Set_Input_Vel", data)
-
-
 def encode_set_input_torque(torque_nm: float) -> bytes:
     _finite_f32("Set_Input_Torque torque", torque_nm)
     return _F.pack(torque_nm)
@@ -188,34 +180,27 @@ def decode_get_error(data: bytes) -> tuple[int, int]:
     return int(a), int(b)
 
 
-def encode_encoder_estimates(pos_rev: float, vel_rev_s: float) -> bytes:
-    return encode_pair("Get_Encoder_Estimates", pos_rev, vel_rev_s)
+@dataclass(frozen=True)
+class PairFrame:
+    """A frame of two little-endian float32 signals, both finite (``name`` and ``signals`` as in odrive.dbc)."""
+
+    name: str
+    signals: tuple[str, str]
+
+    def encode(self, a: float, b: float) -> bytes:
+        return encode_pair(self.name, a, b)
+
+    def decode(self, data: bytes) -> tuple[float, float]:
+        return _pair(self.name, data)
 
 
-def decode_encoder_estimates(data: bytes) -> tuple[float, float]:
-    """(pos [rev], vel [rev/s]) of the motor."""
-    return _pair("Get_Encoder_Estimates", data)
-
-
-def encode_iq(setpoint_a: float, measured_a: float) -> bytes:
-    return encode_pair("Get_Iq", setpoint_a, measured_a)
-
-
-def decode_iq(data: bytes) -> tuple[float, float]:
-    return _pair("Get_Iq", data)
-
-
-def encode_bus_voltage_current(voltage_v: float, current_a: float) -> bytes:
-    return encode_pair("Get_Bus_Voltage_Current", voltage_v, current_a)
-
-
-def decode_bus_voltage_current(data: bytes) -> tuple[float, float]:
-    return _pair("Get_Bus_Voltage_Current", data)
-
-
-def encode_torques(target_nm: float, estimate_nm: float) -> bytes:
-    return encode_pair("Get_Torques", target_nm, estimate_nm)
-
-
-def decode_torques(data: bytes) -> tuple[float, float]:
-    return _pair("Get_Torques", data)
+VEL_FRAME = PairFrame("Set_Input_Vel", ("Input_Vel", "Input_Torque_FF"))  # motor rev/s, N m
+ENCODER_FRAME = PairFrame("Get_Encoder_Estimates", ("Pos_Estimate", "Vel_Estimate"))  # motor rev, rev/s
+IQ_FRAME = PairFrame("Get_Iq", ("Iq_Setpoint", "Iq_Measured"))  # A
+BUS_FRAME = PairFrame("Get_Bus_Voltage_Current", ("Bus_Voltage", "Bus_Current"))  # V, A
+TORQUES_FRAME = PairFrame("Get_Torques", ("Torque_Target", "Torque_Estimate"))  # N m
+encode_set_input_vel, decode_set_input_vel = VEL_FRAME.encode, VEL_FRAME.decode
+encode_encoder_estimates, decode_encoder_estimates = ENCODER_FRAME.encode, ENCODER_FRAME.decode
+encode_iq, decode_iq = IQ_FRAME.encode, IQ_FRAME.decode
+encode_bus_voltage_current, decode_bus_voltage_current = BUS_FRAME.encode, BUS_FRAME.decode
+encode_torques, decode_torques = TORQUES_FRAME.encode, TORQUES_FRAME.decode

@@ -51,28 +51,36 @@ def _i16(name: str, value: float) -> int:
     return scaled
 
 
+def _scaled_i32(value: float, scale: float, limit: float, problem: str) -> bytes:
+    """int32 ``value x scale``; a value not finite or beyond +-``limit`` raises FrameError(``problem``, the
+    value in its ``{}``)."""
+    if not math.isfinite(value) or abs(value) > limit:
+        raise FrameError(problem.format(value))
+    return _I32.pack(round(value * scale))
+
+
+def _unscaled_i32(packet: str, data: bytes, scale: float) -> float:
+    """The int32 of a 4-byte ``packet`` over ``scale``."""
+    check_length(packet, data, 4)
+    return float(_I32.unpack_from(data)[0]) / scale
+
+
 def encode_set_duty(duty: float) -> bytes:
     """SET_DUTY: int32 duty x 100000, duty in [-1, 1]."""
-    if not math.isfinite(duty) or abs(duty) > 1.0:
-        raise FrameError(f"SET_DUTY duty = {duty} is outside [-1, 1]")
-    return _I32.pack(round(duty * 100000.0))
+    return _scaled_i32(duty, 100000.0, 1.0, "SET_DUTY duty = {} is outside [-1, 1]")
 
 
 def decode_set_duty(data: bytes) -> float:
-    check_length("SET_DUTY", data, 4)
-    return float(_I32.unpack_from(data)[0]) / 100000.0
+    return _unscaled_i32("SET_DUTY", data, 100000.0)
 
 
 def encode_set_pos(pos_deg: float) -> bytes:
     """SET_POS: int32 degrees x 1000000, the position PID's target angle of its encoder (0 ... 360)."""
-    if not math.isfinite(pos_deg) or not -2147.0 <= pos_deg <= 2147.0:
-        raise FrameError(f"SET_POS position = {pos_deg} deg does not fit the frame")
-    return _I32.pack(round(pos_deg * 1e6))
+    return _scaled_i32(pos_deg, 1e6, 2147.0, "SET_POS position = {} deg does not fit the frame")
 
 
 def decode_set_pos(data: bytes) -> float:
-    check_length("SET_POS", data, 4)
-    return float(_I32.unpack_from(data)[0]) / 1e6
+    return _unscaled_i32("SET_POS", data, 1e6)
 
 
 def angle_to_pid_pos_deg(angle_rad: float) -> float:
@@ -91,8 +99,7 @@ def encode_set_current(current_a: float) -> bytes:
 
 
 def decode_set_current(data: bytes) -> float:
-    check_length("SET_CURRENT", data, 4)
-    return float(_I32.unpack_from(data)[0]) / 1000.0
+    return _unscaled_i32("SET_CURRENT", data, 1000.0)
 
 
 @dataclass(frozen=True)

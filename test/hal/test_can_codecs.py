@@ -112,7 +112,9 @@ def test_odrive_float_frames_against_dbc(a, b):
             ("Get_Bus_Voltage_Current", can_odrive.encode_bus_voltage_current, can_odrive.decode_bus_voltage_current,
              ("Bus_Voltage", "Bus_Current")),
             ("Set_Input_Vel", can_odrive.encode_set_input_vel, can_odrive.decode_set_input_vel,
-             ("Input_Vel", "Input_Torque_FF"))):
+             ("Input_Vel", "Input_Torque_FF")),
+            ("Get_Torques", can_odrive.encode_torques, can_odrive.decode_torques,
+             ("Torque_Target", "Torque_Estimate"))):
         data = enc(a, b)
         got = db.get_message_by_name(name).decode(data)
         assert (got[sig[0]], got[sig[1]]) == (a, b)
@@ -121,6 +123,15 @@ def test_odrive_float_frames_against_dbc(a, b):
     data = can_odrive.encode_set_input_torque(a)
     assert db.get_message_by_name("Set_Input_Torque").decode(data)["Input_Torque"] == a
     assert can_odrive.decode_set_input_torque(data) == a
+
+
+def test_odrive_pair_frames_name_the_dbc_signals():
+    db = load_dbc("odrive")
+    frames = [f for f in vars(can_odrive).values() if isinstance(f, can_odrive.PairFrame)]
+    assert {f.name for f in frames} == {"Set_Input_Vel", "Get_Encoder_Estimates", "Get_Iq",
+                                        "Get_Bus_Voltage_Current", "Get_Torques"}
+    for f in frames:
+        assert tuple(sig.name for sig in db.get_message_by_name(f.name).signals) == f.signals
 
 
 @given(st.integers(0, 2**32 - 1), st.integers(0, 255), st.integers(0, 255), st.booleans())
