@@ -70,6 +70,23 @@ def link_poses(robot: URDF, positions: Mapping[str, float], root_pose: np.ndarra
     return poses
 
 
+def assert_transforms_match_urdf(robot: Any, positions: Mapping[str, float]) -> None:
+    """A robot model's own transforms (``fixed_transforms()`` and ``joint_transforms(positions)``: parent,
+    child, rotation x y z w, translation), composed from base_link, put every link where the forward
+    kinematics of its URDF (``to_urdf()``, parsed here) does; one transform a joint."""
+    parsed = parse(robot.to_urdf())
+    expected = link_poses(parsed, positions, np.eye(4))
+    poses = {"base_link": np.eye(4)}
+    pending = robot.fixed_transforms() + robot.joint_transforms(positions)
+    assert len(pending) == len(parsed.joints)
+    while pending:
+        t = next(t for t in pending if t.parent in poses)
+        pending.remove(t)
+        poses[t.child] = poses[t.parent] @ homogeneous(quaternion_matrix(t.rotation), t.translation)
+    for name, pose in expected.items():
+        assert np.allclose(poses[name], pose, atol=1e-12), name
+
+
 def _key(header: dict) -> tuple[int, int]:
     return header["stamp"]["sec"], header["stamp"]["nanosec"]
 

@@ -15,7 +15,7 @@ from rocker_bogie_sim.physics.plant import JOINTS
 from rocker_bogie_sim.physics.urdf import RIGHT, WHEEL_Y_M, planar_robot, urdf_text
 
 from ..conftest import REPO, VENV
-from ..urdf_fk import homogeneous, link_poses, parse, quaternion_matrix, rotation
+from ..urdf_fk import assert_transforms_match_urdf, homogeneous, link_poses, parse, rotation
 
 SHIPPED = REPO / "urdf" / "rover.urdf"
 WHEELS = {"A": "wheel_front", "B": "wheel_middle", "C": "wheel_rear"}
@@ -77,19 +77,8 @@ def test_forward_kinematics_of_the_parsed_urdf_puts_the_wheels_where_the_plant_d
 
 
 def test_the_plants_own_transforms_equal_the_parsed_urdf(params):
-    robot = planar_robot(params)
-    parsed = parse(robot.to_urdf())
     q = {"rocker": 0.3, "bogie": -0.5, "wheel_front": 1.0, "wheel_middle": -2.0, "wheel_rear": 4.0}
-    expected = link_poses(parsed, q, np.eye(4))
-    poses = {"base_link": np.eye(4)}
-    pending = robot.fixed_transforms() + robot.joint_transforms(q)
-    assert len(pending) == len(parsed.joints)
-    while pending:
-        t = next(t for t in pending if t.parent in poses)
-        pending.remove(t)
-        poses[t.child] = poses[t.parent] @ homogeneous(quaternion_matrix(t.rotation), t.translation)
-    for name, pose in expected.items():
-        assert np.allclose(poses[name], pose, atol=1e-12), name
+    assert_transforms_match_urdf(planar_robot(params), q)
 
 
 def test_the_urdf_follows_the_config(params, tmp_path):

@@ -16,8 +16,7 @@ from rocker_bogie_sim.physics.spatial.steering import wheel_name
 from rocker_bogie_sim.physics.urdf import spatial_robot, urdf_text3d
 
 from ..conftest import REPO, VENV
-from ..urdf_fk import homogeneous, link_poses, parse
-from ..urdf_fk import quaternion_matrix as quat_xyzw
+from ..urdf_fk import assert_transforms_match_urdf, homogeneous, link_poses, parse
 
 SHIPPED = REPO / "urdf" / "rover3d.urdf"
 CLI = VENV / "bin" / "rocker-bogie"
@@ -88,16 +87,5 @@ def test_forward_kinematics_of_the_parsed_urdf_puts_the_wheels_where_the_spatial
 
 
 def test_the_plants_own_transforms_equal_the_parsed_urdf(p3):
-    robot = spatial_robot(p3)
-    parsed = parse(robot.to_urdf())
     q = {name: 0.1 * (k + 1) * (-1) ** k for k, name in enumerate(JOINTS3D)}
-    expected = link_poses(parsed, q, np.eye(4))
-    poses = {"base_link": np.eye(4)}
-    pending = robot.fixed_transforms() + robot.joint_transforms(q)
-    assert len(pending) == len(parsed.joints)
-    while pending:
-        t = next(t for t in pending if t.parent in poses)
-        pending.remove(t)
-        poses[t.child] = poses[t.parent] @ homogeneous(quat_xyzw(t.rotation), t.translation)
-    for name, pose in expected.items():
-        assert np.allclose(poses[name], pose, atol=1e-12), name
+    assert_transforms_match_urdf(spatial_robot(p3), q)

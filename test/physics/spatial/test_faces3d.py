@@ -20,6 +20,7 @@ from rocker_bogie_sim.physics.spatial.steering import corner_steering, yaw_rate_
 from rocker_bogie_sim.physics.spatial.terrain25d import parse_terrain25d
 
 from .energy import power_residual
+from .native_check import assert_c_equals_python
 
 P3 = load_params3d()
 R = P3.planar.wheel_radius_m
@@ -89,23 +90,8 @@ def test_c_and_python_agree_bit_for_bit_at_faces(step_model):
     # placed so that its wheels meet faces and edges; random momenta, voltages and steering.
     terrain = parse_terrain25d("step:height=0.1,start=0.962+oblique_step:height=0.04,start=0.4,angle=25"
                                "+rock:x=0.1,y=-0.25,height=0.03,radius=0.2")
-    model = build_model3d(P3, terrain)
-    py = build_model3d(P3, terrain, native=False).compiled
-    x0 = start_state3d(step_model, 0.0)
-    rng = np.random.default_rng(5)
-    n, n_pr = len(x0), len(py.probes)
-    i_x = model.index("x_G")
-    for k in range(24):
-        x = x0 + rng.normal(0.0, 1e-3, n)
-        x[i_x] += 0.02 * k  # the front wheels sweep past the oblique step, then the step
-        x[: len(py.momentum_states)] += rng.normal(0.0, 0.05, len(py.momentum_states))
-        u = inputs3d(rng.uniform(-12, 12, 6), dict(zip(("AL", "AR", "CL", "CR"), rng.uniform(-1, 1, 4), strict=True)))
-        dx_c, dx_p = np.empty(n), np.empty(n)
-        pr_c, pr_p = np.empty(n_pr), np.empty(n_pr)
-        model.rhs(0.0, x, u, dx_c, pr_c)
-        py.rhs(0.0, x, u, dx_p, pr_p)
-        assert np.array_equal(dx_c, dx_p)
-        assert np.array_equal(pr_c, pr_p)
+    # 0.02 m a sample: the front wheels sweep past the oblique step, then the step.
+    assert_c_equals_python(P3, terrain, seed=5, samples=24, x0=start_state3d(step_model, 0.0), x_step_m=0.02)
 
 
 def _compare(model, scenario: str, duration_s: float) -> dict[str, object]:

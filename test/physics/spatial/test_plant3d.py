@@ -17,6 +17,7 @@ from rocker_bogie_sim.physics.spatial.terrain25d import parse_terrain25d
 from rocker_bogie_sim.physics.terrain import flat, parse_terrain
 
 from .energy import power_residual
+from .native_check import assert_c_equals_python
 
 P3 = load_params3d()
 V = 9.5
@@ -44,22 +45,7 @@ def test_graph_has_integral_causality_and_the_euler_junction_structure():
 
 def test_c_and_python_agree_bit_for_bit_on_random_states(flat_model):
     terrain = parse_terrain25d("flat+rock:x=0.9,y=0.25,height=0.05,radius=0.25")
-    model = build_model3d(P3, terrain)
-    py = build_model3d(P3, terrain, native=False).compiled
-    x0 = start_state3d(model, 0.0)
-    rng = np.random.default_rng(3)
-    n, n_pr = len(x0), len(py.probes)
-    for _ in range(20):
-        x = x0 + rng.normal(0.0, 1e-3, n)
-        x[: len(py.momentum_states)] += rng.normal(0.0, 0.05, len(py.momentum_states))
-        u = inputs3d(rng.uniform(-12, 12, 6), dict(zip(("AL", "AR", "CL", "CR"), rng.uniform(-1, 1, 4), strict=True)))
-        dx_c, dx_p = np.empty(n), np.empty(n)
-        pr_c, pr_p = np.empty(n_pr), np.empty(n_pr)
-        model.rhs(0.0, x, u, dx_c, pr_c)
-        py.rhs(0.0, x, u, dx_p, pr_p)
-        # One assignment sequence, the same libm: bit for bit.
-        assert np.array_equal(dx_c, dx_p)
-        assert np.array_equal(pr_c, pr_p)
+    assert_c_equals_python(P3, terrain, seed=3, samples=20)  # flat_model: skipped without a C compiler
 
 
 @pytest.fixture(scope="module")
