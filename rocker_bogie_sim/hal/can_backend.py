@@ -138,6 +138,8 @@ class CanBackend(Backend):
     MAX_ID: ClassVar[int] = 255
     REQUIRED: ClassVar[tuple[str, ...]] = ()  # feedback kinds every wheel must keep fresh
     REQUIRED_STEER: ClassVar[tuple[str, ...]] = ()  # feedback kinds every steering controller must keep fresh
+    EXTENDED_IDS: ClassVar[bool] = False  # the protocol's arbitration ids are 29-bit (extended)
+    FEEDBACK_PACKETS: ClassVar[tuple[int, ...]] = ()  # the packet (command) ids of the feedback it decodes
 
     def __init__(self, params: RoverParams, options: CanOptions, *, clock: Clock = time.monotonic,
                  bus: can.BusABC | None = None) -> None:
@@ -156,6 +158,7 @@ class CanBackend(Backend):
         self.axis_names = tuple(self.wheel_names) + tuple(f"steer_{n}" for n in self.steered)
         """Every controller: the drive wheels, then the steering servos (``steer_front_left`` ...)."""
         self.axis_ids = tuple(options.ids) + tuple(options.steer_ids)
+        self._index = {cid: k for k, cid in enumerate(self.axis_ids)}  # controller id -> axis
         self.wheels = [WheelState() for _ in self.axis_ids]  # per controller (axis), drive then steering
         self.steer_limit_rad = math.inf  # model spatial: steering.angle_limit_rad of the rover3d config
         self.steer_gear_ratio = 1.0  # model spatial: can.steer_gear_ratio (steering motor turns per axis turn)
@@ -247,9 +250,27 @@ class CanBackend(Backend):
     def _allowed_arbitration_ids(self) -> Iterable[int]:
         """Every arbitration id this backend may send to (built from the configured ids only)."""
 
+    @staticmethod
     @abstractmethod
+    def _split_id(arbitration_id: int) -> tuple[int, int]:
+        """(controller id, packet id) of one of the protocol's arbitration ids."""
+
     def _on_frame(self, msg: can.Message, now_s: float) -> bool:
-        """Decode one protocol frame; True if it was feedback of a configured wheel. May raise FrameError."""
+        """Decode one protocol frame; True if it was feedback (``FEEDBACK_PACKETS``) of a configured controller.
+        May raise FrameError."""
+        if msg.is_extended_id != self.EXTENDED_IDS:
+            return False
+        cid, packet = self._split_id(msg.arbitration_id)
+        k = self._index.get(cid)
+        if k is None or packet not in self.FEEDBACK_PACKETS:
+            return False
+        self._on_feedback(k, packet, bytes(msg.data), now_s)
+        return True
+
+    @abstractmethod
+    def _on_feedback(self, k: int, packet: int, data: bytes, now_s: float) -> None:
+        """Decode feedback ``packet`` (``data``, received at ``now_s``) of controller ``k`` (an index of
+        ``axis_ids``) into ``wheels[k]``. May raise FrameError."""
 
     @abstractmethod
     def _command_frames(self, volts: tuple[float, ...]) -> list[can.Message]:

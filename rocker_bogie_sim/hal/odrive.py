@@ -71,11 +71,11 @@ class OdriveBackend(CanBackend):
     REQUIRED: ClassVar[tuple[str, ...]] = ("heartbeat", "encoder")
 
     REQUIRED_STEER: ClassVar[tuple[str, ...]] = ("heartbeat", "encoder")
+    FEEDBACK_PACKETS: ClassVar[tuple[int, ...]] = fr.FEEDBACK
 
     def __init__(self, params: RoverParams, options: CanOptions, **kwargs: Any) -> None:
         super().__init__(params, options, **kwargs)
         n = len(self.axis_ids)
-        self._index = {nid: k for k, nid in enumerate(self.axis_ids)}
         self._axis_error = [0] * n
         self._axis_state = [0] * n
         self._heartbeat_s = [-math.inf] * n
@@ -103,16 +103,11 @@ class OdriveBackend(CanBackend):
         self.last_pos_rev[j] = self.steer_turns(self.steer_rad[j])
         return self._msg(self.n_drive + j, fr.SET_INPUT_POS, fr.encode_set_input_pos(self.last_pos_rev[j]))
 
-    def _on_frame(self, msg: can.Message, now_s: float) -> bool:
-        if msg.is_extended_id:
-            return False
-        nid, cmd = fr.split_id(msg.arbitration_id)
-        k = self._index.get(nid)
-        if k is None or cmd not in fr.FEEDBACK:
-            return False
+    _split_id = staticmethod(fr.split_id)
+
+    def _on_feedback(self, k: int, cmd: int, data: bytes, now_s: float) -> None:
         w = self.wheels[k]
         gear = self.steer_gear_ratio if self.is_steer(k) else self.params.motor.gear_ratio
-        data = bytes(msg.data)
         if cmd == fr.HEARTBEAT:
             hb = fr.decode_heartbeat(data)
             self._axis_error[k] = hb.axis_error
@@ -131,7 +126,6 @@ class OdriveBackend(CanBackend):
         elif cmd == fr.GET_BUS_VOLTAGE_CURRENT:
             w.bus_voltage_v, _ = fr.decode_bus_voltage_current(data)
             w.last_rx_s["bus"] = now_s
-        return True
 
     def _protocol_health(self, now_s: float) -> str | None:
         grace_over = now_s - self._armed_s > self.options.feedback_timeout_s

@@ -37,10 +37,11 @@ class VescBackend(CanBackend):
     MAX_ID: ClassVar[int] = fr.MAX_CONTROLLER_ID
     REQUIRED: ClassVar[tuple[str, ...]] = ("STATUS", "STATUS_5")
     REQUIRED_STEER: ClassVar[tuple[str, ...]] = ("STATUS", "STATUS_4")  # STATUS_4 carries the PID position
+    EXTENDED_IDS: ClassVar[bool] = True
+    FEEDBACK_PACKETS: ClassVar[tuple[int, ...]] = fr.KNOWN_FEEDBACK
 
     def __init__(self, params: RoverParams, options: CanOptions, **kwargs: Any) -> None:
         super().__init__(params, options, **kwargs)
-        self._index = {cid: k for k, cid in enumerate(self.axis_ids)}
         self.last_duty: list[float] = [0.0] * self.n_drive
         self.last_pos_deg: list[float] = [fr.angle_to_pid_pos_deg(0.0)] * len(self.steered)
 
@@ -51,16 +52,11 @@ class VescBackend(CanBackend):
     def _allowed_arbitration_ids(self) -> Iterable[int]:
         return [fr.arbitration_id(cid, p) for cid in self.axis_ids for p in fr.COMMANDS]
 
-    def _on_frame(self, msg: can.Message, now_s: float) -> bool:
-        if not msg.is_extended_id:
-            return False
-        cid, packet = fr.split_id(msg.arbitration_id)
-        k = self._index.get(cid)
-        if k is None or packet not in fr.KNOWN_FEEDBACK:
-            return False
+    _split_id = staticmethod(fr.split_id)
+
+    def _on_feedback(self, k: int, packet: int, data: bytes, now_s: float) -> None:
         w = self.wheels[k]
         m = self.params.motor
-        data = bytes(msg.data)
         steer = self.is_steer(k)  # a steering servo: its angle is the PID position; its rate is not reported
         if packet == fr.STATUS:
             s = fr.decode_status(data)
@@ -80,7 +76,6 @@ class VescBackend(CanBackend):
                 w.position_rad = fr.tacho_to_wheel_rad(s5.tachometer, m.pole_pairs, m.gear_ratio)
             w.bus_voltage_v = s5.v_in_v
             w.last_rx_s["STATUS_5"] = now_s
-        return True
 
     def _duty_frame(self, k: int, duty: float) -> can.Message:
         return can.Message(arbitration_id=fr.arbitration_id(self.options.ids[k], fr.SET_DUTY),
