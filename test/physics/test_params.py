@@ -17,6 +17,16 @@ def _tree() -> dict:
     return load_yaml(default_config_path(), "rover config", ConfigError)
 
 
+def without_field(tree: dict, path: str) -> dict:
+    """``tree`` with its field at the dotted ``path`` (``body.mass_kg``) deleted, in place."""
+    node = tree
+    *parents, leaf = path.split(".")
+    for part in parents:
+        node = node[part]
+    del node[leaf]
+    return tree
+
+
 def test_defaults_follow_thesis_table_6_1(params):
     g = params.geometry
     assert params.mass_kg == 17.5
@@ -34,12 +44,7 @@ def test_params_are_frozen(params):
 @pytest.mark.parametrize("path", ["body.mass_kg", "geometry.pivot_K", "wheel.radius_m", "joint_limits.bogie_rad",
                                   "gravity_m_s2"])
 def test_missing_field_is_named(path):
-    tree = _tree()
-    node = tree
-    *parents, leaf = path.split(".")
-    for part in parents:
-        node = node[part]
-    del node[leaf]
+    tree = without_field(_tree(), path)
     with pytest.raises(ConfigError, match=f"missing config field '{path}'"):
         params_from_dict(tree)
 

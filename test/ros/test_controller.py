@@ -6,6 +6,7 @@ import math
 import signal
 import subprocess
 import time
+from collections.abc import Callable
 from typing import Any
 
 import pytest
@@ -17,6 +18,19 @@ from .test_plant_node import Harness, set_parameter, start_plant
 
 CONTROLLER = VENV / "lib" / "rocker_bogie_sim" / "controller"
 pytestmark = [pytest.mark.dds, pytest.mark.skipif(not CONTROLLER.exists(), reason="run `make setup` first")]
+
+
+def throttled(action: Callable[[], Any], period_s: float = 0.05) -> Callable[[], None]:
+    """``action`` at most once every ``period_s`` (s, monotonic): for a spin loop's ``every`` (a cmd_vel
+    publisher at 20 Hz)."""
+    last = [0.0]
+
+    def run() -> None:
+        if time.monotonic() - last[0] > period_s:
+            action()
+            last[0] = time.monotonic()
+
+    return run
 
 
 def test_controller_holds_the_thesis_speed_within_5_percent():
@@ -32,12 +46,7 @@ def test_controller_holds_the_thesis_speed_within_5_percent():
                                       QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         cmd = Twist()
         cmd.linear.x = 0.16
-        last = [0.0]
-
-        def drive() -> None:
-            if time.monotonic() - last[0] > 0.05:
-                pub.publish(cmd)
-                last[0] = time.monotonic()
+        drive = throttled(lambda: pub.publish(cmd))
 
         assert h.spin_until(lambda: len(h.odom) > 0, 30.0)
         t_end = time.monotonic() + 4.0

@@ -11,7 +11,7 @@ import pytest
 from rocker_bogie_sim.hal.imu import ImuReading, ros_imu_fields
 from rocker_bogie_sim.ros.spin import interrupt
 
-from .test_controller import CONTROLLER, ControllerHarness, start_controller
+from .test_controller import CONTROLLER, ControllerHarness, start_controller, throttled
 from .test_plant_node import set_parameter
 
 pytestmark = [pytest.mark.dds, pytest.mark.skipif(not CONTROLLER.exists(), reason="run `make setup` first")]
@@ -170,12 +170,7 @@ def test_climb_mode_crosses_a_step_that_speed_mode_stalls_on():
         h.node.create_subscription(WheelVoltages, "wheel_voltages", volts.append, 10)
         cmd = Twist()
         cmd.linear.x = 0.16
-        last = [0.0]
-
-        def drive() -> None:
-            if time.monotonic() - last[0] > 0.05:
-                pub.publish(cmd)
-                last[0] = time.monotonic()
+        drive = throttled(lambda: pub.publish(cmd))
 
         def stamp() -> float:
             s = h.odom[-1].header.stamp

@@ -13,6 +13,8 @@ from rocker_bogie_sim.physics.loader import load_yaml
 from rocker_bogie_sim.physics.params import config_file, load_params
 from rocker_bogie_sim.physics.spatial.params3d import load_params3d, params3d_from_dict
 
+from ..test_params import without_field
+
 CONFIG = config_file("rover3d.yaml")
 
 
@@ -45,12 +47,7 @@ def test_box_inertias_are_the_documented_box():
                                   "links.rocker_inertia_kg_m2", "steering.rate_limit_rad_s",
                                   "steering.torque_limit_nm"])
 def test_missing_field_is_named(path):
-    tree = _tree()
-    node = tree
-    *parents, leaf = path.split(".")
-    for part in parents:
-        node = node[part]
-    del node[leaf]
+    tree = without_field(_tree(), path)
     with pytest.raises(ConfigError, match=f"missing config field '{path}'"):
         params3d_from_dict(tree, CONFIG.parent)
 
