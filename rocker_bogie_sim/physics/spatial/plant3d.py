@@ -47,8 +47,11 @@ On terrain with vertical faces or kinks (:func:`.section25d.has_edges`: steps, d
 oblique steps) the height field's contact does not see a wall: there each wheel has two contact
 slots (``FACE_SLOTS``: the tags ``{w}`` and ``{w}2``) on the terrain's section in its plane
 (:mod:`.section25d`, the planar model's contact on that polyline); the contact point is the rim
-point c - r n and the rolling direction a x n. A second slot's Jacobian, frame and friction are computed
-only while it penetrates (``when(pen, ...)``, :func:`_guarded`): without contact its forces are zero.
+point c - r n and the rolling direction a x n. The normal row is the rate of the section distance d
+(its gradient with respect to the wheel centre and heading, from ``terrain_sec``, times their rates:
+:func:`_section_normal_row`), so that the normal force does the work the potential 1/2 k (r - d)^2 loses.
+A second slot's Jacobian, frame and friction are computed only while it penetrates
+(``when(pen, ...)``, :func:`_guarded`): without contact its forces are zero.
 Smooth terrain keeps the one contact above.
 
 Left out (documented): the links' and wheels' inertia about other axes than their own, the
@@ -417,7 +420,8 @@ def _signals(params: Rover3DParams, slots: tuple[str, ...] = ("",)) -> list[Assi
             # The section of the terrain in the wheel's plane (section25d): two slots, each the
             # distance from the centre and the 3D normal; the contact point is the rim point
             # c - r n, the rolling direction the wheel plane's tangent a x n.
-            targets = tuple(f"{q}_{w}{slot}" for slot in slots for q in ("dsec", "nx", "ny", "nz"))
+            targets = tuple(f"{q}_{w}{slot}" for slot in slots
+                            for q in ("dsec", "nx", "ny", "nz", "gx", "gy", "gz", "gpsi"))
             out.append(Assign(targets, "", f"terrain section at {w}",
                               call=("terrain_sec", (f"c_{w}_x", f"c_{w}_y", f"c_{w}_z", aw[1], f"(-{aw[0]})",
                                                     _r(SECTION_WINDOW_RADII * r)))))
@@ -458,6 +462,16 @@ def _signals(params: Rover3DParams, slots: tuple[str, ...] = ("",)) -> list[Assi
         K = vec(f"K{s}")
         D = vec(f"D{s}")
         on_bogie = w[0] in ("A", "B")
+        if faces:
+            # The heading's rate about z per unit rate of the link about a body axis e:
+            # (z_b . e - a_z (a_b . e)) / (1 - a_z^2), z_b = R^T z, a_z = z_b . a_b the axle's world z.
+            a(f"hk_{w}", f"1.0 / ({aw[0]} * {aw[0]} + {aw[1]} * {aw[1]})", f"heading rate of {w}")
+            ab = vec(f"ab_{w}")
+            for k, ax in enumerate(AXES):
+                a(f"hr_{w}_{ax}", f"(R2{k} - {aw[2]} * {ab[k]}) * hk_{w}", f"heading rate of {w} per link rate")
+            if w in CORNERS:
+                kw = to_world(vec(f"kb_{w}"))
+                a(f"hr_{w}_s", f"{kw[2]} * hk_{w}", f"heading rate of {w} per steering rate")
         for slot in slots:
             c = w + slot
             a_c = ag(c)
@@ -468,7 +482,9 @@ def _signals(params: Rover3DParams, slots: tuple[str, ...] = ("",)) -> list[Assi
             set_vec_g(c, f"pc_{c}", tuple(f"pb_{c}_{ax} - {w}_{ax}" for ax in AXES),
                       f"contact from the centre of {c} (body)")
             pc = vec(f"pc_{c}")
-            for d in ("n", "l", "t"):
+            if faces:
+                _section_normal_row(a_c, vec, to_body, cross_dot, w, c, sg, on_bogie, K, D)
+            for d in (("l", "t") if faces else ("n", "l", "t")):
                 dw3 = tuple(f"n{ax}_{c}" for ax in AXES) if d == "n" else tuple(f"{d}_{c}_{ax}" for ax in AXES)
                 for ax, comp in zip(AXES, dw3, strict=True):
                     a_c(f"J{d}_{c}_V{ax}", comp, f"Jacobian of {c} along {d}")
@@ -498,6 +514,41 @@ def _signals(params: Rover3DParams, slots: tuple[str, ...] = ("",)) -> list[Assi
             a(f"wa_{w}_wy", ab[1], f"link rate about the axle of {w}")
             a(f"wa_{w}_d", f"{_r(-sg)} * {ab[1]}", f"link rate about the axle of {w}")
     return out
+
+
+def _section_normal_row(a_c: Callable[[str, str, str], None], vec: Callable[[str], tuple[str, ...]],
+                        to_body: Callable[[tuple[str, ...]], tuple[str, ...]], cross_dot: Callable[..., str], w: str,
+                        c: str, sg: float, on_bogie: bool, K: tuple[str, ...], D: tuple[str, ...]) -> None:
+    """The normal row of a section contact ``c`` of wheel ``w``: the rate of the section distance d, the
+    gradient of d (``g*_{c}`` from ``terrain_sec``) with respect to the wheel centre times the centre's
+    velocity, plus d/dpsi times the heading's rate. The contact's potential 1/2 k (r - d)^2 is a function
+    of the configuration, and the normal force does its gradient's work: energy-consistent however the
+    wheel is turned against the section (docs/spatial.md). The spin does not move d."""
+    ey = ("0.0", "1.0", "0.0")
+    g = (f"gx_{c}", f"gy_{c}", f"gz_{c}")
+    for ax in AXES:
+        a_c(f"Jn_{c}_V{ax}", f"g{ax}_{c}", f"Jacobian of {c} along n")
+    gb = tuple(f"dbg_{c}_{ax}" for ax in AXES)
+    for ax, expr in zip(AXES, to_body(g), strict=True):
+        a_c(f"dbg_{c}_{ax}", expr, f"gradient of the section distance of {c} (body frame)")
+    centre = vec(w)
+    hp = f"gpsi_{c}"
+    a_c(f"Jn_{c}_wx", f"{cross_dot(gb, ('1.0', '0.0', '0.0'), centre)} + {hp} * hr_{w}_x", f"Jacobian of {c} along n")
+    a_c(f"Jn_{c}_wz", f"{cross_dot(gb, ('0.0', '0.0', '1.0'), centre)} + {hp} * hr_{w}_z", f"Jacobian of {c} along n")
+    s = w[1]
+    if on_bogie:  # the bogie's orientation is absolute about the axle's line: wy and the differential move K only
+        a_c(f"Jn_{c}_wy", cross_dot(gb, ey, K), f"Jacobian of {c} along n")
+        kd = tuple(f"({K[i]} - {D[i]})" for i in range(3))
+        a_c(f"Jn_{c}_d", f"{_r(-sg)} * {cross_dot(gb, ey, kd)}", f"Jacobian of {c} along n")
+        pk = tuple(f"({centre[i]} - {K[i]})" for i in range(3))
+        a_c(f"Jn_{c}_psi{s}", f"-{cross_dot(gb, ey, pk)} - {hp} * hr_{w}_y", f"Jacobian of {c} along n")
+    else:
+        a_c(f"Jn_{c}_wy", f"{cross_dot(gb, ey, centre)} + {hp} * hr_{w}_y", f"Jacobian of {c} along n")
+        pd = tuple(f"({centre[i]} - {D[i]})" for i in range(3))
+        a_c(f"Jn_{c}_d", f"{_r(-sg)} * ({cross_dot(gb, ey, pd)} + {hp} * hr_{w}_y)", f"Jacobian of {c} along n")
+    if w in CORNERS:
+        a_c(f"Jn_{c}_s{w}", f"{hp} * hr_{w}_s", f"Jacobian of {c} along n")
+    a_c(f"Jn_{c}_r{w}", "0.0", f"Jacobian of {c} along n")
 
 
 def _contact_frame(a: Callable[[str, str, str], None], ag: Callable[[str, str, str], None],

@@ -104,8 +104,10 @@ def _prof_lim(rows: list[tuple[float, float, float]], xs: list[float], x: float,
 
 
 def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, ...]]:
-    """(d1, n1x, n1y, n1z, d2, n2x, n2y, n2z) for a wheel centre (cx, cy, cz), a horizontal heading
-    (hx, hy) (not normalised) and the window W: the same arithmetic as ``terrain_sec`` in C."""
+    """(d1, n1x, n1y, n1z, g1x, g1y, g1z, g1psi, d2, ..., g2psi) for a wheel centre (cx, cy, cz), a
+    horizontal heading (hx, hy) (not normalised) and the window W: per slot the signed distance d from
+    the centre to the section, the 3D unit normal, and the gradient of d with respect to the centre
+    (gx, gy, gz) and to the heading's angle about z (gpsi): the same arithmetic as ``terrain_sec`` in C."""
     cos_sep = math.cos(math.radians(SECOND_CONTACT_DEG))
     sqrt = math.sqrt
     faces: list[tuple[int, Any]] = []  # (component index, ("profile", rows, xs) or ("oblique", payload))
@@ -140,7 +142,8 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
         _, gx, gy = terrain.evaluate(x, y)
         return float(gx), float(gy)
 
-    def to_3d(cx: float, cy: float, ux: float, uy: float, o: tuple[float, float, float]) -> tuple[float, ...]:
+    def to_3d(cx: float, cy: float, ux: float, uy: float, o: tuple[float, float, float], kind: int,
+              fx: float, fy: float) -> tuple[float, ...]:
         sq = -o[0] * o[1]
         gx, gy = grad(cx + sq * ux, cy + sq * uy)
         ht = gy * ux - gx * uy
@@ -148,7 +151,19 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
         my = o[1] * uy - o[2] * ht * ux
         mz = o[2]
         inv = 1.0 / sqrt(mx * mx + my * my + mz * mz)
-        return o[0], mx * inv, my * inv, mz * inv
+        if kind == 0:  # a sloped segment: a plane
+            return o[0], mx * inv, my * inv, mz * inv, mx, my, mz, o[0] * o[1] * o[2] * ht
+        if kind == 1:  # a vertical segment: a face with the horizontal normal (fx, fy)
+            fu = fx * ux + fy * uy
+            fv = fy * ux - fx * uy
+            return o[0], mx * inv, my * inv, mz * inv, o[1] * fx / fu, o[1] * fy / fu, 0.0, -o[0] * fv / fu
+        # a vertex: the edge line along (-fy, fx) in plan, climbing with the terrain's slope there
+        ex, ey = -fy, fx
+        ez = gx * ex + gy * ey
+        ax, ay, az = o[1] * ux, o[1] * uy, o[2]
+        me = ax * ex + ay * ey + az * ez
+        q = me / (ey * ux - ex * uy)
+        return o[0], mx * inv, my * inv, mz * inv, ax + q * uy, ay - q * ux, az, -q * sq
 
     has_smooth = bool(smooth.components)
 
@@ -162,7 +177,7 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
 
     def one_pass(cx: float, cy: float, cz: float, ux: float, uy: float, w: float,
                  sl: float) -> tuple[tuple[float, ...], float]:
-        bps: list[tuple[float, float, int]] = []  # (s, x, component)
+        bps: list[tuple[float, float, int, float, float]] = []  # (s, x, component, its face's plan normal)
         for k, data in faces:
             if data[0] == "profile":
                 if ux == 0.0:
@@ -183,7 +198,7 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
                     if xs[i] != xs[i - 1]:
                         s = (xs[i] - cx) / ux
                         if -w < s < w and len(bps) < SECTION_MAX_BREAKPOINTS:
-                            bps.append((s, xs[i], k))
+                            bps.append((s, xs[i], k, 1.0, 0.0))
                     i += 1
             else:
                 p = data[1]
@@ -191,43 +206,45 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
                 if dd != 0.0:
                     s = -((cx - p[1]) * p[2] + cy * p[3]) / dd
                     if -w < s < w and len(bps) < SECTION_MAX_BREAKPOINTS:
-                        bps.append((s, 0.0, k))
+                        bps.append((s, 0.0, k, p[2], p[3]))
         bps.sort(key=lambda b: b[0])  # stable, as the C insertion sort
         h0, g0x, g0y = (float(v) for v in smooth.evaluate(cx + sl * ux, cy + sl * uy))
         gs = g0x * ux + g0y * uy
-        verts: list[list[float]] = [[-w, face_lim(cx, cy, ux, uy, -w, True, -1, 0.0)]]
-        for s, xb, k in bps:
+        # vertices (s, z, the plan normal of the face or edge they lie on: the window's ends, the heading)
+        verts: list[list[float]] = [[-w, face_lim(cx, cy, ux, uy, -w, True, -1, 0.0), ux, uy]]
+        for s, xb, k, fx, fy in bps:
             zl = face_lim(cx, cy, ux, uy, s, False, k, xb)
             zr = face_lim(cx, cy, ux, uy, s, True, k, xb)
-            verts.append([s, zl])
+            verts.append([s, zl, fx, fy])
             if zr != zl:
-                verts.append([s, zr])
-        verts.append([w, face_lim(cx, cy, ux, uy, w, False, -1, 0.0)])
+                verts.append([s, zr, fx, fy])
+        verts.append([w, face_lim(cx, cy, ux, uy, w, False, -1, 0.0), ux, uy])
         for v in verts:
             v[1] += h0 + gs * (v[0] - sl)
         segs: list[tuple[float, ...]] = []
         for a, b in itertools.pairwise(verts):
-            ax, az = a
+            ax, az = a[0], a[1]
             dx, dz = b[0] - ax, b[1] - az
             if dx == 0.0 and dz == 0.0:
                 continue
             l2 = dx * dx + dz * dz
             ln = sqrt(l2)
-            segs.append((ax, az, dx, dz, 1.0 / l2, -dz / ln, dx / ln))
+            segs.append((ax, az, dx, dz, 1.0 / l2, -dz / ln, dx / ln, a[2], a[3], b[2], b[3]))
         px, py = 0.0, cz
 
         def below() -> bool:
-            for s0, z0, dx, dz, _, _, _ in segs:
+            for s0, z0, dx, dz, *_ in segs:
                 if dx > 0.0 and s0 <= px < s0 + dx:
                     return py < z0 + (px - s0) / dx * dz
             return False
 
-        def closest(seg: tuple[float, ...]) -> tuple[float, float, float, bool]:
-            ax, ay, dx, dy, inv, snx, sny = seg
+        def closest(seg: tuple[float, ...]) -> tuple[float, float, float, int]:
+            ax, ay, dx, dy, inv, snx, sny = seg[:7]
             t = ((px - ax) * dx + (py - ay) * dy) * inv
-            end = t <= 0.0 or t >= 1.0
-            if end:
+            end = 0  # 0 inside, 1 at the start vertex, 2 at the end vertex
+            if t <= 0.0 or t >= 1.0:
                 t = 0.0 if t < 0.0 else 1.0
+                end = 1 if t == 0.0 else 2
                 qx = ax + t * dx
                 qy = ay + t * dy
             else:
@@ -236,7 +253,7 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
                 qy = py - h * sny
             return qx, qy, (px - qx) * (px - qx) + (py - qy) * (py - qy), end
 
-        def one(seg: tuple[float, ...], qx: float, qy: float, d2: float, at_end: bool) -> tuple[float, float, float]:
+        def one(seg: tuple[float, ...], qx: float, qy: float, d2: float, at_end: int) -> tuple[float, float, float]:
             dist = sqrt(d2)
             if dist > 1e-12:
                 nx, ny = (px - qx) / dist, (py - qy) / dist
@@ -247,7 +264,7 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
             return 0.0, seg[5], seg[6]
 
         best = 1e300
-        bq: tuple[float, float, tuple[float, ...], bool] = (0.0, 0.0, segs[0], False)
+        bq: tuple[float, float, tuple[float, ...], int] = (0.0, 0.0, segs[0], 0)
         cand = []
         for seg in segs:
             qx, qy, d2, end = closest(seg)
@@ -268,10 +285,15 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
             if ((px - qx) * o1[1] + (py - qy) * o1[2]) / dist * sgn > cos_sep:
                 continue
             second, cq, found = d2, (qx, qy, seg, end), True
-        first = to_3d(cx, cy, ux, uy, o1)
+        def feature(o: tuple[float, float, float], seg: tuple[float, ...], end: int) -> tuple[float, ...]:
+            if end == 0:
+                return to_3d(cx, cy, ux, uy, o, 1 if seg[2] == 0.0 else 0, seg[7], seg[8])
+            return to_3d(cx, cy, ux, uy, o, 2, seg[5 + 2 * end], seg[6 + 2 * end])
+
+        first = feature(o1, bq[2], bq[3])
         sq = -o1[0] * o1[1]
         if not found:
-            return (*first, 1e3, 0.0, 0.0, 1.0), sq
-        return (*first, *to_3d(cx, cy, ux, uy, one(cq[2], cq[0], cq[1], second, cq[3]))), sq
+            return (*first, 1e3, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0), sq
+        return (*first, *feature(one(cq[2], cq[0], cq[1], second, cq[3]), cq[2], cq[3])), sq
 
     return section

@@ -38,12 +38,13 @@ def test_only_terrain_with_faces_or_kinks_takes_the_section_contact():
 def test_the_section_sees_a_face_its_edge_and_the_floor():
     sec = section_contact_function(parse_terrain25d("step:height=0.3,start=1.0"))
     # Centre 0.04 m before a face higher than the wheel: the face, normal -x; the floor, normal +z.
-    d1, nx, ny, nz, d2, mx, my, mz = sec(0.96, 0.25, 0.1, 1.0, 0.0, W)
+    out = sec(0.96, 0.25, 0.1, 1.0, 0.0, W)
+    d1, nx, ny, nz, d2, mx, my, mz = (*out[:4], *out[8:12])
     assert d1 == pytest.approx(0.04, abs=1e-12) and (nx, ny, nz) == pytest.approx((-1.0, 0.0, 0.0))
     assert d2 == pytest.approx(0.1, abs=1e-12) and (mx, my, mz) == pytest.approx((0.0, 0.0, 1.0))
     # Centre above the floor, past the foot, below the edge's level and beyond it: the edge corner.
     sec = section_contact_function(parse_terrain25d("step:height=0.05,start=1.0"))
-    d1, nx, _, nz, _, _, _, _ = sec(0.94, 0.0, 0.1, 1.0, 0.0, W)
+    d1, nx, _, nz = sec(0.94, 0.0, 0.1, 1.0, 0.0, W)[:4]
     assert d1 == pytest.approx(math.hypot(0.06, 0.05), abs=1e-12)
     assert (nx, nz) == pytest.approx((-0.06 / d1, 0.05 / d1))
     # Heading backwards (-x) the same geometry: the section is read along the heading.
@@ -174,10 +175,46 @@ def test_power_balance_on_the_section_contact(spec, alpha_deg):
         assert peak[name] == pytest.approx(math.radians(alpha_deg), abs=math.radians(1.0))
 
 
-@pytest.mark.xfail(strict=True, reason="known: a wheel turned against a face or a tilted section (the contact in "
-                   "the wheel's plane, docs/spatial.md) is not energy-consistent: 1e-2 of the supply here")
-def test_power_balance_turning_into_a_face():
-    model = build_model3d(P3, parse_terrain25d("step:height=0.1,start=0.962"))
-    steer = corner_steering(P3, 0.16, yaw_rate_for_radius(0.16, 1.5)).steer_rad
-    residual, supplied, _ = power_residual(model, 0.8, 9.5, steer, x_rear_m=0.15)
-    assert residual < 1e-4 * supplied
+@pytest.mark.parametrize(("spec", "centre", "heading_deg"), [
+    ("step:height=0.3,start=1.0", (0.94, 0.1, 0.1), 20.0),  # the face, seen obliquely
+    ("step:height=0.05,start=1.0", (0.93, 0.1, 0.1), -25.0),  # the face's top edge (a vertex)
+    ("slope:angle=30,start=-5", (0.3, 0.2, 3.16), 35.0),  # a tilted plane across the heading
+    ("oblique_step:height=0.3,start=1.0,angle=30", (0.9, 0.2, 0.1), 10.0),  # an oblique face
+    ("oblique_step:height=0.05,start=1.0,angle=30", (0.86, 0.2, 0.12), -15.0),  # its edge line
+])
+def test_the_section_distance_gradient_is_its_derivative(spec, centre, heading_deg):
+    # terrain_sec's (gx, gy, gz, gpsi): the derivatives of the first slot's distance d with respect to
+    # the wheel centre and the heading's angle, against central differences of d itself.
+    sec = section_contact_function(parse_terrain25d(spec))
+
+    def d_of(c: tuple[float, float, float], psi: float) -> float:
+        return sec(*c, math.cos(psi), math.sin(psi), W)[0]
+
+    psi = math.radians(heading_deg)
+    out = sec(*centre, math.cos(psi), math.sin(psi), W)
+    assert out[0] < R  # in contact
+    eps = 1e-6
+    for k in range(3):
+        cp, cm = list(centre), list(centre)
+        cp[k] += eps
+        cm[k] -= eps
+        fd = (d_of(tuple(cp), psi) - d_of(tuple(cm), psi)) / (2 * eps)
+        assert out[4 + k] == pytest.approx(fd, abs=1e-7)
+    fd = (d_of(centre, psi + eps) - d_of(centre, psi - eps)) / (2 * eps)
+    assert out[7] == pytest.approx(fd, abs=1e-7)
+    assert out[7] != 0.0 or heading_deg == 0.0 or spec.startswith("slope")
+
+
+@pytest.mark.parametrize(("spec", "duration_s", "turn"), [("step:height=0.1,start=0.962", 0.8, True),
+                                                         ("oblique_step:height=0.08,start=0.9,angle=25", 1.0, False)])
+def test_power_balance_turned_against_the_section(spec, duration_s, turn):
+    # Turning at a 1.5 m radius into the step's face, or straight into a step oblique to the heading:
+    # the contact's potential is a function of the wheel centre and heading, its normal row the
+    # gradient's (docs/spatial.md): supplied = dissipated + stored change.
+    model = build_model3d(P3, parse_terrain25d(spec))
+    steer = corner_steering(P3, 0.16, yaw_rate_for_radius(0.16, 1.5)).steer_rad if turn else None
+    watch = ("alphaN_AL", "alphaN_AR")
+    residual, supplied, peak = power_residual(model, duration_s, 9.5, steer, x_rear_m=0.15, watch=watch)
+    assert supplied > 5.0
+    assert residual < 1e-6 * supplied
+    assert max(peak.values()) > math.radians(60.0)  # a face pushed the wheel
