@@ -10,7 +10,8 @@
  *     sorted, and at each one the left and right limits in s give one vertex, or two at a jump
  *     (a vertical segment: the face);
  *   - the smooth components (rock, rough, heightmap) are added as their tangent: at s = 0 (under
- *     the wheel centre), then, in a second pass, at the first pass's contact point.
+ *     the wheel centre), then, in RB25_SEC_PASSES - 1 more passes, at the last pass's contact point;
+ *     the second slot then takes as many passes of its own, the tangent at its own contact point.
  * Output o per slot (8 each): the signed distance d from the centre to the section, the 3D unit
  * normal, and the gradient of d with respect to the centre (gx, gy, gz) and to the heading's angle
  * about z (gpsi), the feature (a plane, a face, an edge line) held fixed in the world. The section's
@@ -24,8 +25,8 @@
  *     with m = n_s u + n_z z, grad_c d = m - (m . e) v / (e . v), d/dpsi = -(m . e) s_q / (e . v).
  * The contact's potential is a function of the wheel centre and heading through d, and the generated
  * equations take its normal velocity as that gradient times their rates (docs/spatial.md). */
-#ifndef RB25_SECOND_COS
-#error "RB25_SECOND_COS is not defined (plant3d.section_contact_c defines it)"
+#if !defined(RB25_SECOND_COS) || !defined(RB25_SEC_PASSES)
+#error "RB25_SECOND_COS or RB25_SEC_PASSES is not defined (section25d.section_contact_c defines them)"
 #endif
 
 #define RB25_SEC_MAX 256
@@ -166,8 +167,8 @@ static void rb25_sec_feature(const double* T, double cx, double cy, double ux, d
     else rb25_sec_3d(T, cx, cy, ux, uy, o2, 2, s[5 + 2 * end], s[6 + 2 * end], o);
 }
 
-/* One pass: the section with the smooth components' tangent at s = sl; o as terrain_sec's, *sq the
- * section coordinate of the first slot's contact point. */
+/* One pass: the section with the smooth components' tangent at s = sl; o as terrain_sec's, sq[0] and
+ * sq[1] the section coordinates of the two slots' contact points (sq[1] = 1e300: no second slot). */
 static void rb25_sec_pass(const double* T, double cx, double cy, double cz, double ux, double uy, double W,
                           double sl, double* o, double* sq) {
     double bs[RB25_SEC_MAX], bx[RB25_SEC_MAX], bfx[RB25_SEC_MAX], bfy[RB25_SEC_MAX];
@@ -264,12 +265,14 @@ static void rb25_sec_pass(const double* T, double cx, double cy, double cz, doub
         second = d2; cqx = qx; cqy = qy; ci = i; cend = end;
     }
     rb25_sec_feature(T, cx, cy, ux, uy, o1, S + RB25_SEG * bi, bend, o);
-    *sq = -o1[0] * o1[1];
+    sq[0] = -o1[0] * o1[1];
+    sq[1] = 1e300;
     if (ci < 0) {
         o[8] = 1e3; o[9] = 0.0; o[10] = 0.0; o[11] = 1.0; o[12] = 0.0; o[13] = 0.0; o[14] = 1.0; o[15] = 0.0;
     } else {
         rb25_sec_one(S, nS, px, py, S + RB25_SEG * ci, cqx, cqy, second, cend, o2);
         rb25_sec_feature(T, cx, cy, ux, uy, o2, S + RB25_SEG * ci, cend, o + 8);
+        sq[1] = -o2[0] * o2[1];
     }
 }
 
@@ -288,8 +291,17 @@ static void terrain_sec(const double* T, int nT, double cx, double cy, double cz
     (void)nT;
     double hl = sqrt(hx * hx + hy * hy);
     double ux = hx / hl, uy = hy / hl;
-    double sq;
-    rb25_sec_pass(T, cx, cy, cz, ux, uy, W, 0.0, o, &sq);
-    /* Smooth components: a second pass with their tangent at the first pass's contact point. */
-    if (rb25_has_smooth(T)) rb25_sec_pass(T, cx, cy, cz, ux, uy, W, sq, o, &sq);
+    double sq[2];
+    rb25_sec_pass(T, cx, cy, cz, ux, uy, W, 0.0, o, sq);
+    if (!rb25_has_smooth(T)) return;
+    /* Smooth components: more passes, each with their tangent at the last pass's first contact point;
+     * then the second slot's own passes, with the tangent at its contact point (its output alone kept). */
+    for (int k = 1; k < RB25_SEC_PASSES; ++k) rb25_sec_pass(T, cx, cy, cz, ux, uy, W, sq[0], o, sq);
+    double s2 = sq[1], o2[16], q2[2];
+    for (int k = 1; k < RB25_SEC_PASSES && s2 < 1e299; ++k) {
+        rb25_sec_pass(T, cx, cy, cz, ux, uy, W, s2, o2, q2);
+        if (q2[1] >= 1e299) break;
+        for (int i = 8; i < 16; ++i) o[i] = o2[i];
+        s2 = q2[1];
+    }
 }

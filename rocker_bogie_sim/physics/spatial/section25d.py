@@ -11,8 +11,8 @@ meets its profile
 section's polyline, with two contact slots (a wheel in the corner of a step touches the floor and the
 edge at once). The polyline is built over a window |s| < W around the centre (W > r: nothing
 farther can touch); the smooth components (rock, rough, heightmap) are added as their tangent,
-under the centre and then (a second pass) at the first pass's contact point. The section's normal
-becomes 3D with the terrain's lateral slope at the contact point (``section25d.c`` header).
+under the centre and then (more passes, :data:`SECTION_SMOOTH_PASSES`) at the last pass's contact
+point. The section's normal becomes 3D with the terrain's lateral slope at the contact point (``section25d.c`` header).
 
 Approximations (documented in docs/spatial.md): the wheel is the circle of radius r in the vertical
 plane through its centre along its heading (its tilt about the heading is left out of the section);
@@ -38,6 +38,10 @@ from .terrain25d import Extruded, ObliqueStep, Terrain25D
 
 SECOND_CONTACT_DEG = 20.0
 """A second contact of a wheel must push in a direction this different from the first's (as planar)."""
+SECTION_SMOOTH_PASSES = 5
+"""Passes of the section on a terrain with smooth components (``RB25_SEC_PASSES`` in C): each takes their
+tangent at the last pass's contact point. The distance's gradient is exact at the fixed point (the tangent
+taken at the contact point itself), so the energy balance follows how close the passes come to it."""
 SECTION_MAX_BREAKPOINTS = 256
 """Most breakpoints (profile vertices, step edges) of a section window (``RB25_SEC_MAX`` in C)."""
 
@@ -77,8 +81,8 @@ def check_section(terrain: Terrain25D, window_m: float) -> None:
 def section_contact_c() -> str:
     """The C of the section contact ``terrain_sec`` (terrain25d.c, then section25d.c)."""
     text = resources.files("rocker_bogie_sim.physics.spatial").joinpath("section25d.c").read_text(encoding="utf-8")
-    return (f"#define RB25_SECOND_COS {math.cos(math.radians(SECOND_CONTACT_DEG))!r}\n" + terrain25d_c() + "\n"
-            + text)
+    return (f"#define RB25_SECOND_COS {math.cos(math.radians(SECOND_CONTACT_DEG))!r}\n"
+            f"#define RB25_SEC_PASSES {SECTION_SMOOTH_PASSES}\n" + terrain25d_c() + "\n" + text)
 
 
 def _prof_lim(rows: list[tuple[float, float, float]], xs: list[float], x: float, right: bool) -> float:
@@ -170,13 +174,26 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
     def section(cx: float, cy: float, cz: float, hx: float, hy: float, w: float) -> tuple[float, ...]:
         hl = sqrt(hx * hx + hy * hy)
         ux, uy = hx / hl, hy / hl
-        out, sq = one_pass(cx, cy, cz, ux, uy, w, 0.0)
-        if has_smooth:  # a second pass with the smooth components' tangent at the contact point
-            out, sq = one_pass(cx, cy, cz, ux, uy, w, sq)
+        out, sq, sq2 = one_pass(cx, cy, cz, ux, uy, w, 0.0)
+        if not has_smooth:
+            return out
+        # more passes, each with the smooth components' tangent at the last pass's first contact point; then
+        # the second slot's own, with the tangent at its contact point (its output alone kept)
+        for _ in range(SECTION_SMOOTH_PASSES - 1):
+            out, sq, sq2 = one_pass(cx, cy, cz, ux, uy, w, sq)
+        s2 = sq2
+        for _ in range(SECTION_SMOOTH_PASSES - 1):
+            if s2 >= 1e299:
+                break
+            o2, _, q2 = one_pass(cx, cy, cz, ux, uy, w, s2)
+            if q2 >= 1e299:
+                break
+            out = (*out[:8], *o2[8:])
+            s2 = q2
         return out
 
     def one_pass(cx: float, cy: float, cz: float, ux: float, uy: float, w: float,
-                 sl: float) -> tuple[tuple[float, ...], float]:
+                 sl: float) -> tuple[tuple[float, ...], float, float]:
         bps: list[tuple[float, float, int, float, float]] = []  # (s, x, component, its face's plan normal)
         for k, data in faces:
             if data[0] == "profile":
@@ -293,7 +310,8 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
         first = feature(o1, bq[2], bq[3])
         sq = -o1[0] * o1[1]
         if not found:
-            return (*first, 1e3, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0), sq
-        return (*first, *feature(one(cq[2], cq[0], cq[1], second, cq[3]), cq[2], cq[3])), sq
+            return (*first, 1e3, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0), sq, 1e300
+        o2 = one(cq[2], cq[0], cq[1], second, cq[3])
+        return (*first, *feature(o2, cq[2], cq[3])), sq, -o2[0] * o2[1]
 
     return section

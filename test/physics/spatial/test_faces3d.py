@@ -205,10 +205,14 @@ def test_the_section_distance_gradient_is_its_derivative(spec, centre, heading_d
     assert out[7] != 0.0 or heading_deg == 0.0 or spec.startswith("slope")
 
 
-@pytest.mark.parametrize(("spec", "duration_s", "turn"), [("step:height=0.1,start=0.962", 0.8, True),
-                                                         ("oblique_step:height=0.08,start=0.9,angle=25", 1.0, False)])
-def test_power_balance_turned_against_the_section(spec, duration_s, turn):
-    # Turning at a 1.5 m radius into the step's face, or straight into a step oblique to the heading:
+@pytest.mark.parametrize(("spec", "duration_s", "turn", "face"), [
+    ("step:height=0.1,start=0.962", 0.8, True, True),
+    ("oblique_step:height=0.08,start=0.9,angle=25", 1.0, False, True),
+    ("step:height=0.1,start=5+rock:x=1.1,y=0.25,height=0.03,radius=0.2", 1.2, True, False),
+])
+def test_power_balance_turned_against_the_section(spec, duration_s, turn, face):
+    # Turning at a 1.5 m radius into the step's face, straight into a step oblique to the heading, or
+    # turning over a rock read through the section (its tangent at the contact point, five passes):
     # the contact's potential is a function of the wheel centre and heading, its normal row the
     # gradient's (docs/spatial.md): supplied = dissipated + stored change.
     model = build_model3d(P3, parse_terrain25d(spec))
@@ -216,5 +220,8 @@ def test_power_balance_turned_against_the_section(spec, duration_s, turn):
     watch = ("alphaN_AL", "alphaN_AR")
     residual, supplied, peak = power_residual(model, duration_s, 9.5, steer, x_rear_m=0.15, watch=watch)
     assert supplied > 5.0
-    assert residual < 1e-6 * supplied
-    assert max(peak.values()) > math.radians(60.0)  # a face pushed the wheel
+    assert residual < (1e-6 if face else 1e-4) * supplied
+    if face:
+        assert max(peak.values()) > math.radians(60.0)  # a face pushed the wheel
+    else:
+        assert peak["alphaN_AL"] > math.radians(5.0)  # the left front wheel climbed the rock's flank
