@@ -155,6 +155,12 @@ def terrain_contact_c() -> str:
     return f"#define SECOND_CONTACT_COS {math.cos(math.radians(_SECOND_CONTACT_DEG))!r}\n{text}"
 
 
+def settle_c() -> str:
+    """The C of the settling's first search (physics/settle.c, ``rbs_settle_rear``: :func:`.settle.settle`
+    with the model's library), a helper of the planar model's library."""
+    return resources.files("rocker_bogie_sim.physics").joinpath("settle.c").read_text(encoding="utf-8")
+
+
 def terrain_segments(terrain: Terrain) -> np.ndarray:
     """Flat array of segments (ax, ay, dx, dy, 1/len^2, n_x, n_y) for the C contact query."""
     rows = []
@@ -444,7 +450,7 @@ def structure(params: RoverParams) -> tuple[CompiledModel, str]:
         spec.externals = {"terrain_contact": terrain_contact_function(flat())}
         compiled = generate(build_graph(params), spec)
         source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters,
-                          terrain_contact_c())
+                          terrain_contact_c() + "\n" + settle_c())
         _STRUCTURE["planar"] = (compiled, source)
     return _STRUCTURE["planar"]
 

@@ -21,9 +21,11 @@ The rule (also in docs/model.md, "Model choices"):
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar, root
@@ -32,6 +34,9 @@ from ..errors import PoseError
 from .kinematics import Pose, differential_pitch, points, rot
 from .params import WHEELS, RoverParams
 from .terrain import Contact, Terrain
+
+if TYPE_CHECKING:
+    from .bondgraph.native import NativeModel
 
 CONTACT_TOL_M = 1e-6
 """A wheel whose rim clearance is below this touches the ground (m)."""
@@ -201,13 +206,22 @@ class _Rover:
             return lo
         return float(brentq(clearance, grid[first - 1], grid[first], xtol=_XTOL))
 
-    def settle_from_rear(self, C: np.ndarray, allow_rear_hanging: bool) -> Settled | None:
-        rho = self._lowest_rho(lambda r: self.bogie_on_pivot(C + rot(r) @ self.v["C-K"], r)[1],
-                               lambda r: self.bogie_clears(C + rot(r) @ self.v["C-K"], r),
-                               lambda rhos: self.rocker_grid_verdicts(C, rhos))
+    def settle_from_rear(self, C: np.ndarray, allow_rear_hanging: bool,
+                         first: tuple[float, float] | bool | None = False) -> Settled | None:
+        """``first``: the pose (rho, psi) of steps 1-2 when the C search found it (None: it found none), or
+        False: searched here."""
+        if first is False:
+            rho = self._lowest_rho(lambda r: self.bogie_on_pivot(C + rot(r) @ self.v["C-K"], r)[1],
+                                   lambda r: self.bogie_clears(C + rot(r) @ self.v["C-K"], r),
+                                   lambda rhos: self.rocker_grid_verdicts(C, rhos))
+        else:
+            rho = None if first is None or first is True else first[0]
         if rho is None:
             return self._rear_hanging(C) if allow_rear_hanging else None
-        psi, _ = self.bogie_on_pivot(C + rot(rho) @ self.v["C-K"], rho)
+        if isinstance(first, tuple):
+            psi = first[1]
+        else:
+            psi, _ = self.bogie_on_pivot(C + rot(rho) @ self.v["C-K"], rho)
         settled = _make(self.p, self.t, float(C[0]), float(C[1]), rho, psi)
         if all(settled.in_contact.values()):
             return settled
@@ -321,13 +335,47 @@ class _Rover:
         return _make(self.p, self.t, float(C[0]), float(C[1]), rho, psi)
 
 
-def settle(params: RoverParams, terrain: Terrain, x_rear_m: float) -> Settled:
-    """Resting pose with the rear wheel centre at ``x_rear_m`` (rule in the module docstring)."""
+def _native_first_pose(native: NativeModel, params: RoverParams, C: np.ndarray
+                       ) -> tuple[float, float] | bool | None:
+    """:meth:`_Rover.settle_from_rear`'s first pose by the C search (``rbs_settle_rear``): (rho, psi),
+    None when the bogie clears at no rocker angle, False when the library cannot tell (no such function, a
+    point off the terrain: the Python search decides, and raises what it raises)."""
+    fn: Any = _SETTLE_FN.get(str(native.library))
+    if fn is None:
+        p = ctypes.c_void_p
+        fn = native.symbol("rbs_settle_rear", (p, ctypes.c_int, p, p), ctypes.c_int) or False
+        _SETTLE_FN[str(native.library)] = fn
+    if fn is False:
+        return False
+    g = params.geometry
+    ck, ka, kb = g.vec("C", "K"), g.vec("K", "A"), g.vec("K", "B")
+    lim = params.limits
+    data = np.array([ck[0], ck[1], ka[0], ka[1], kb[0], kb[1], params.wheel_radius_m, lim.rocker_rad[0],
+                     lim.rocker_rad[1], lim.bogie_rad[0], lim.bogie_rad[1], C[0], C[1]], dtype=float)
+    out = np.zeros(2)
+    status = fn(native.terrain.ctypes.data, native.n_segments, data.ctypes.data, out.ctypes.data)
+    return (float(out[0]), float(out[1])) if status == 0 else (None if status == 1 else False)
+
+
+_SETTLE_FN: dict[str, Any] = {}
+"""The settling function per compiled library (False: the library has none)."""
+
+
+def settle(params: RoverParams, terrain: Terrain, x_rear_m: float, native: NativeModel | None = None) -> Settled:
+    """Resting pose with the rear wheel centre at ``x_rear_m`` (rule in the module docstring).
+
+    ``native``: the planar model's compiled library for this terrain (``RoverModel.native``); the first
+    pose's search (steps 1-2) then runs in C (``settle.c``, about 10x faster), the rest as without it.
+    The two agree to the searches' tolerance (1e-13 rad; tests)."""
     if not math.isfinite(x_rear_m):
         raise PoseError(f"x_rear must be finite, got {x_rear_m}")
-    rover = _Rover(params, terrain)
     C = np.array([x_rear_m, terrain.center_height(x_rear_m, params.wheel_radius_m)])
-    result = rover.settle_from_rear(C, allow_rear_hanging=True)
+    first = _native_first_pose(native, params, C) if native is not None else False
+    if isinstance(first, tuple):  # every wheel touching there: the pose (the searches below are not needed)
+        settled = _make(params, terrain, float(C[0]), float(C[1]), first[0], first[1])
+        if all(settled.in_contact.values()):
+            return settled
+    result = _Rover(params, terrain).settle_from_rear(C, allow_rear_hanging=True, first=first)
     assert result is not None
     return result
 

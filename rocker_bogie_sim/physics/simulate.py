@@ -92,7 +92,7 @@ class RunResult:
 def start_state(model: RoverModel, x_rear_m: float) -> np.ndarray:
     """At rest, settled at ``x_rear_m``, each wheel sunk to its static load (no initial drop)."""
     p = model.params
-    s = settle(p, model.terrain, x_rear_m)
+    s = settle(p, model.terrain, x_rear_m, native=model.native)
     sink = total_normal_load_n(p, s) / 3.0 / p.ground.stiffness_n_per_m
     return initial_state(model, s.points, s.pose.rho, s.pose.psi, sink_m=sink)
 

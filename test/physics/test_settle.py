@@ -11,8 +11,9 @@ from hypothesis import strategies as st
 
 from rocker_bogie_sim.errors import PoseError
 from rocker_bogie_sim.physics.params import WHEELS, load_params
+from rocker_bogie_sim.physics.rover_model import build_model
 from rocker_bogie_sim.physics.settle import place_wheel, settle
-from rocker_bogie_sim.physics.terrain import ditch, flat, slope, step
+from rocker_bogie_sim.physics.terrain import ditch, flat, rough, slope, step
 
 PARAMS = load_params()
 R = PARAMS.wheel_radius_m
@@ -111,6 +112,25 @@ def test_place_wheel_puts_the_wheel_where_asked(wheel):
     assert s is not None
     assert np.allclose(s.points[wheel], centre, atol=1e-9)
     assert all(s.in_contact.values())
+
+
+CASES = [(t, x) for t in [*TERRAINS, flat(), slope(-20.0, 0.5), rough(0.02, 0.3, 3, 6.0), step(-1.5, 0.2),
+                             step(-1.5, 0.3), ditch(0.5, 0.5, 1.0)]
+         for x in np.linspace(-0.5, 1.6, 8)] + [
+    (step(0.3, 1.0), 1.0 - R - G.A[0]), (step(0.3, 1.0), 1.0 - R - G.A[0] + 0.01), (ditch(0.5, 0.5, 1.0), 1.25 - 0.648)]
+
+
+def test_the_c_search_gives_the_python_pose():
+    """With the model's library the first pose's search runs in C (settle.c): the same pose and contacts as
+    the Python search, to its tolerance, on every terrain above, the documented special cases included."""
+    libraries = {}
+    for terrain, x in CASES:
+        native = libraries.setdefault(terrain.spec, build_model(PARAMS, terrain).native)
+        assert native is not None
+        a, b = settle(PARAMS, terrain, float(x)), settle(PARAMS, terrain, float(x), native=native)
+        assert a.in_contact == b.in_contact, (terrain.spec, x)
+        for k in ("x_C", "y_C", "rho", "psi"):
+            assert abs(getattr(a.pose, k) - getattr(b.pose, k)) < 1e-12, (terrain.spec, x, k)
 
 
 def test_bad_inputs():

@@ -45,6 +45,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -366,6 +367,19 @@ class NativeModel:
         self.parameters = np.ascontiguousarray(values if len(values) else np.zeros(1))
         self._p_ptr = self.parameters.ctypes.data
         self.rbs_indices: tuple[np.ndarray, ...] | None = None  # cached by the offline runner
+
+    def symbol(self, name: str, argtypes: Sequence[type] = (), restype: type | None = None) -> Any:
+        """A function of the library other than the engine's own (a model's helper, such as the planar
+        rover's settling search), with its signature set; None when the library has none of that name."""
+        fn = getattr(self._lib, name, None)
+        if fn is not None:
+            fn.argtypes, fn.restype = list(argtypes), restype
+        return fn
+
+    @property
+    def n_segments(self) -> int:
+        """How many terrain segments :attr:`terrain` holds (7 doubles each)."""
+        return self._n_seg
 
     def with_data(self, terrain_segments: np.ndarray, parameters: Sequence[float]) -> NativeModel:
         """The same compiled model with other parameter values and another terrain (no compiling)."""
