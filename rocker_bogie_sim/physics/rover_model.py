@@ -450,7 +450,7 @@ def structure(params: RoverParams) -> tuple[CompiledModel, str]:
         spec.externals = {"terrain_contact": terrain_contact_function(flat())}
         compiled = generate(build_graph(params), spec)
         source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters,
-                          terrain_contact_c() + "\n" + settle_c())
+                          terrain_contact_c() + "\n" + settle_c(), analytic_jacobian=True)
         _STRUCTURE["planar"] = (compiled, source)
     return _STRUCTURE["planar"]
 

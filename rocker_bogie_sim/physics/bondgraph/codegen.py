@@ -18,6 +18,7 @@ also be a call of an external function that returns several values (the terrain 
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import math
 import re
@@ -354,3 +355,160 @@ def _python_source(ordered: list[Assign], states: list[str], inputs: list[str], 
     lines.append("")
     lines.append("    return rhs")
     return "\n".join(lines) + "\n"
+
+
+class NotDifferentiable(ValueError):
+    """An expression the derivative generator does not handle (an operator or function outside the subset,
+    an external multi-output call on the differentiated path)."""
+
+
+def _add(a: str | None, b: str | None, sign: str = "+") -> str | None:
+    if a is None and b is None:
+        return None
+    if b is None:
+        return a
+    if a is None:
+        return f"-({b})" if sign == "-" else b
+    return f"({a}) {sign} ({b})"
+
+
+def _mul(a: str | None, b: str) -> str | None:
+    """a * b where a may be zero (None)."""
+    return None if a is None else f"({a}) * ({b})"
+
+
+def _derivative(node: ast.expr, wrt: str, dname: Callable[[str], str | None]) -> str | None:
+    """The derivative of an expression node with respect to the variable ``wrt``, as an expression in the
+    common subset (C and Python), or None where it is zero. ``dname(name)``: the expression of a name's
+    derivative (its own variable, "1.0" for ``wrt`` itself), None when the name does not depend on it.
+    Piecewise functions take the derivative of the branch they are on (fabs, fmax, fmin, when: at a tie,
+    fmax and fmin that of their second argument, fabs and when 0)."""
+    text = ast.unparse
+    if isinstance(node, ast.Constant):
+        return None
+    if isinstance(node, ast.Name):
+        return dname(node.id)
+    if isinstance(node, ast.UnaryOp):
+        d = _derivative(node.operand, wrt, dname)
+        if isinstance(node.op, ast.USub):
+            return None if d is None else f"-({d})"
+        if isinstance(node.op, ast.UAdd):
+            return d
+        raise NotDifferentiable(f"operator {type(node.op).__name__} in {text(node)}")
+    if isinstance(node, ast.BinOp):
+        da, db = _derivative(node.left, wrt, dname), _derivative(node.right, wrt, dname)
+        a, b = text(node.left), text(node.right)
+        if isinstance(node.op, ast.Add):
+            return _add(da, db)
+        if isinstance(node.op, ast.Sub):
+            return _add(da, db, "-")
+        if isinstance(node.op, ast.Mult):
+            return _add(_mul(da, b), _mul(db, a))
+        if isinstance(node.op, ast.Div):
+            # (a / b)' = (a' - (a / b) b') / b
+            num = _add(da, _mul(db, f"({a}) / ({b})"), "-")
+            return None if num is None else f"({num}) / ({b})"
+        raise NotDifferentiable(f"operator {type(node.op).__name__} in {text(node)}")
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and not node.keywords:
+        fn, args = node.func.id, node.args
+        ds = [_derivative(x, wrt, dname) for x in args]
+        xs = [text(x) for x in args]
+        if all(d is None for d in ds):
+            return None
+        if fn == "sqrt":
+            return f"({ds[0]}) / (2.0 * sqrt({xs[0]}))"
+        if fn == "sin":
+            return f"({ds[0]}) * cos({xs[0]})"
+        if fn == "cos":
+            return f"-({ds[0]}) * sin({xs[0]})"
+        if fn == "exp":
+            return f"({ds[0]}) * exp({xs[0]})"
+        if fn == "tanh":
+            return f"({ds[0]}) * (1.0 - tanh({xs[0]}) * tanh({xs[0]}))"
+        if fn == "atan2":  # atan2(y, x)' = (x y' - y x') / (x^2 + y^2)
+            num = _add(_mul(ds[0], xs[1]), _mul(ds[1], xs[0]), "-")
+            return f"({num}) / (({xs[0]}) * ({xs[0]}) + ({xs[1]}) * ({xs[1]}))"
+        if fn == "fabs":
+            return f"when({xs[0]}, {ds[0]}) - when(-({xs[0]}), {ds[0]})"
+        if fn in ("fmax", "fmin"):
+            first, second = ds[0] or "0.0", ds[1] or "0.0"
+            cond = f"({xs[0]}) - ({xs[1]})" if fn == "fmax" else f"({xs[1]}) - ({xs[0]})"
+            return f"({second}) + when({cond}, ({first}) - ({second}))"
+        if fn == "when":
+            return None if ds[1] is None else f"when({xs[0]}, {ds[1]})"
+        raise NotDifferentiable(f"function {fn} in {text(node)}")
+    raise NotDifferentiable(f"expression {text(node)}")
+
+
+def derivative_assignments(ordered: list[Assign], states: list[str], wrt: Sequence[str]
+                           ) -> tuple[list[Assign], list[tuple[int, int]]]:
+    """Forward-mode derivatives of the ordered assignments with respect to the states ``wrt``: the
+    assignments ``d_<name>__<s> = ...`` of every variable that depends on a state s of ``wrt``, in
+    dependency order, then ``__J_<i>_<j>`` = d(dx_i)/d(x_j) (the Jacobian entries; i, j indices into
+    ``states``). Returns them and the (i, j) of the entries. Probes are left out. A variable that depends
+    on ``wrt`` through an external call raises :class:`NotDifferentiable`."""
+    wrt_set = set(wrt)
+    order = {s: k for k, s in enumerate(wrt)}
+    deps: dict[str, set[str]] = {s: {s} for s in wrt}
+    out: list[Assign] = []
+    entries: list[tuple[int, int]] = []
+    for a in ordered:
+        target = a.targets[0]
+        if target.startswith("__pr_"):
+            continue
+        used = a.names_used()
+        dep: set[str] = set().union(*(deps.get(n, set()) for n in used)) if used else set()
+        if not dep:
+            continue
+        if a.call is not None:
+            raise NotDifferentiable(f"{', '.join(a.targets)} = {a.call[0]}(...) depends on {sorted(dep)[0]}")
+        for t in a.targets:
+            deps[t] = dep
+        tree = ast.parse(a.expr, mode="eval").body
+        for s in sorted(dep, key=order.__getitem__):
+            def dname(name: str, s: str = s) -> str | None:
+                if name == s:
+                    return "1.0"
+                return f"d_{name}__{s}" if s in deps.get(name, ()) and name not in wrt_set else None
+            d = _derivative(tree, s, dname)
+            if d is None:
+                continue
+            if target.startswith("__dx_"):
+                i, j = int(target[5:]), states.index(s)
+                out.append(Assign((f"__J_{i}_{j}",), d, f"d(d{states[i]}/dt)/d{s}"))
+                entries.append((i, j))
+            else:
+                out.append(Assign((f"d_{target}__{s}",), d, f"d/d{s} {a.origin}"))
+    return out, entries
+
+
+def jacobian_function(model: CompiledModel, wrt: Sequence[str], externals: dict[str, Callable[..., Any]]
+                      ) -> Callable[..., None]:
+    """``jac(t, x, u, J)``: the columns ``wrt`` of the Jacobian d(dx)/dx (J: n x n, only those entries
+    written) in Python, from the same derivative assignments as the C engine's ``rbs_jac_m``
+    (:func:`derivative_assignments`), bound to the model's parameters and these externals (the model's)."""
+    extra, _ = derivative_assignments(model.equations, model.states, wrt)
+    ordered = [a for a in model.equations if not a.targets[0].startswith("__pr_")] + extra
+    lines = ["def make_jac(P, externals):"]
+    lines += [f"    {name} = externals[{name!r}]" for name in dict.fromkeys(a.call[0] for a in ordered if a.call)]
+    lines.append(f"    {', '.join(model.parameters)}, = P" if model.parameters else "    del P")
+    lines.append("    def jac(t, x, u, J):")
+    lines.append(f"        {', '.join(model.states)}, = x")
+    if model.inputs:
+        lines.append(f"        {', '.join(model.inputs)}, = u")
+    for a in ordered:
+        target = a.targets[0]
+        if target.startswith("__dx_"):
+            continue
+        if target.startswith("__J_"):
+            i, j = target[4:].split("_")
+            lines.append(f"        J[{i}, {j}] = {_py_expr(a.expr)}")
+        elif a.call is not None:
+            lines.append(f"        {', '.join(a.targets)} = {a.call[0]}({', '.join(a.call[1])})")
+        else:
+            lines.append(f"        {target} = {_py_expr(a.expr)}")
+    lines.append("    return jac")
+    namespace: dict[str, Any] = {"sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tanh": math.tanh,
+                                 "exp": math.exp, "atan2": math.atan2, "fabs": abs, "fmax": max, "fmin": min}
+    exec(compile("\n".join(lines) + "\n", "<bond-graph jacobian>", "exec"), namespace)
+    return namespace["make_jac"](list(model.parameters.values()), dict(externals))

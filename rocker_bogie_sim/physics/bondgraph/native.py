@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from .codegen import Assign, CompiledModel
+from .codegen import Assign, CompiledModel, derivative_assignments
 
 _P = ctypes.c_void_p
 METHODS = {"rodas4": 0, "rodas3": 1, "ros34pw2": 2}
@@ -130,12 +130,59 @@ def generated_c(ordered: list[Assign], states: list[str], inputs: list[str], par
 
 
 def c_source(ordered: list[Assign], states: list[str], inputs: list[str], params: dict[str, float],
-             helpers: str) -> str:
+             helpers: str, analytic_jacobian: bool = False) -> str:
     """The C source of a model, one translation unit: ``c/rbs.h``, the ``helpers`` (C functions the
     equations call: the rover's terrain contact), the generated part (:func:`generated_c`), then
-    the fixed-step loop and the Rosenbrock integrators (``c/rbs_steps.c``, ``c/rbs_ros.c``, ``c/rbs_row.c``)."""
+    the fixed-step loop and the Rosenbrock integrators (``c/rbs_steps.c``, ``c/rbs_ros.c``, ``c/rbs_row.c``).
+    ``analytic_jacobian``: the generated part also holds ``rbs_jac_m`` (:func:`momentum_jacobian_c`), and
+    the integrators take the Jacobian's momentum columns from it instead of finite differences."""
     fixed = [_INCLUDE_RBS.sub("", fixed_c(name)) for name in _FIXED_C]
-    return "\n".join([fixed_c("rbs.h"), helpers, generated_c(ordered, states, inputs, params), *fixed])
+    generated = generated_c(ordered, states, inputs, params)
+    if analytic_jacobian:
+        generated += momentum_jacobian_c(ordered, states, inputs, params)
+    return "\n".join([fixed_c("rbs.h"), helpers, generated, *fixed])
+
+
+def momentum_jacobian_c(ordered: list[Assign], states: list[str], inputs: list[str], params: dict[str, float]
+                        ) -> str:
+    """``rbs_jac_m``: the Jacobian's columns of the momentum (``p_``) states, from the forward-mode
+    derivatives of the assignments (:func:`.codegen.derivative_assignments`; the Python twin is
+    :func:`.codegen.jacobian_function`). The geometry depends on no momentum: it is read from G, as
+    ``rbs_rhs_g`` stored it at the same point (reuse 1). The columns are zeroed first, then their
+    non-zero entries written; ``RBS_JAC_M`` tells the integrators it is there."""
+    wrt = [s for s in states if s.startswith("p_")]
+    extra, _ = derivative_assignments(ordered, states, wrt)
+    base = [a for a in ordered if not a.targets[0].startswith(("__pr_", "__dx_"))]
+    need = _live(base + extra, ("__J_",))
+    geo_need = _live(ordered, ("__dx_",))
+    geo = [a for a in geometry_assignments(ordered, states, inputs, params) if geo_need.intersection(a.targets)]
+    geo_ids = {id(a) for a in geo}
+    layout = [t for a in geo for t in a.targets if t in geo_need]  # rbs_rhs_g's G
+    lines = ["#define RBS_JAC_M 1",
+             "void rbs_jac_m(double t, const double* x, const double* u, const double* G, double* J, "
+             "const double* P, const double* T, int nT) {", "    (void)t; (void)P; (void)T; (void)nT; (void)G;"]
+    lines += _c_locals(states, inputs, params, need)
+    lines += [f"    const double {t_name} = G[{k}];" for k, t_name in enumerate(layout) if t_name in need]
+    cols = [states.index(s) for s in wrt]
+    lines.append(f"    static const int cols[] = {{{', '.join(map(str, cols or [0]))}}};")
+    lines.append(f"    for (int i = 0; i < RBS_N; ++i) for (int k = 0; k < {len(cols)}; ++k) "
+                 "J[i * RBS_N + cols[k]] = 0.0;")
+    in_g = set(layout)
+    for a in base + extra:
+        target = a.targets[0]
+        if not (need.intersection(a.targets) or target.startswith("__J_")):
+            continue
+        if id(a) in geo_ids and in_g.issuperset(need.intersection(a.targets)):
+            continue
+        if target.startswith("__J_"):
+            i, j = target[4:].split("_")
+            lines.append(f"    J[{int(i) * len(states) + int(j)}] = {a.expr};  /* {a.origin} */")
+        elif a.call is not None:
+            lines += _c_call(a, "    ", "const double ", need)
+        else:
+            lines.append(f"    const double {target} = {a.expr};")
+    lines.append("}")
+    return "\n".join(lines) + "\n"
 
 
 def integrator_rows(pat: np.ndarray) -> tuple[list[int], list[tuple[int, int]]]:
