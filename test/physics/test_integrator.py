@@ -287,7 +287,8 @@ def test_a_tolerance_out_of_range_is_refused_in_one_line():
 
 def test_the_w_method_agrees_with_rodas4_on_the_step():
     """ROS34PW2 (a Jacobian kept for up to 30 steps) on the planar step climb: the trajectory and the
-    events as RODAS4's, with fewer rhs calls."""
+    events as RODAS4's, with a fifth of its Jacobians (each of them one evaluation of the analytic Jacobian,
+    so the rhs calls no longer favour the W-method)."""
     sc = load_scenario("step")
     model = build_model(PARAMS, sc.terrain)
     x0 = start_state(model, sc.x_rear_m)
@@ -296,4 +297,4 @@ def test_the_w_method_agrees_with_rodas4_on_the_step():
     assert not a.error and not w.error and w.method == "ros34pw2"
     assert np.max(np.abs(a.traj["x_G"] - w.traj["x_G"])) < 1e-5
     assert [(e["wheel"], e["what"]) for e in a.events] == [(e["wheel"], e["what"]) for e in w.events]
-    assert w.rhs_calls < a.rhs_calls and w.jacobians < a.jacobians / 5
+    assert w.jacobians < a.jacobians / 5

@@ -1,5 +1,6 @@
-"""The analytic Jacobian's momentum columns (forward-mode derivatives of the generated assignments): against
-central differences of the right-hand side, and the C engine's (rbs_jac_m) against the Python twin."""
+"""The analytic Jacobian (forward-mode derivatives of the generated assignments, the terrain contact by
+forward differences of the contact alone): against central differences of the right-hand side, and the C
+engine's (rbs_jac_a) against the Python twin."""
 
 from __future__ import annotations
 
@@ -52,11 +53,11 @@ def _states(model, n: int, seed: int = 3) -> list[np.ndarray]:
     return out
 
 
-def test_momentum_columns_match_central_differences():
+def test_every_column_matches_central_differences():
     terrain = step(0.1, 0.85)
     model = build_model(PARAMS, terrain, native=False)
     c = model.compiled
-    wrt = [s for s in c.states if s.startswith("p_")]
+    wrt = list(c.states)
     jac = jacobian_function(c, wrt, {"terrain_contact": terrain_contact_function(terrain)})
     n = len(c.states)
     u = np.zeros(len(c.inputs))
@@ -79,23 +80,24 @@ def test_momentum_columns_match_central_differences():
 
 
 @pytest.mark.skipif(compiler() is None, reason="no C compiler")
-def test_the_c_columns_are_the_python_ones():
+def test_the_c_jacobian_is_the_python_one():
+    """The same derivatives in C and Python: equal to rounding, but for the contact's forward differences,
+    in which the two contacts' last bits (equal to 1e-15, test_terrain_contact_c) count 1e8 times."""
     terrain = step(0.1, 0.85)
     model = build_model(PARAMS, terrain)
     native = model.native
     assert native is not None
     c = model.compiled
-    wrt = [s for s in c.states if s.startswith("p_")]
+    wrt = list(c.states)
     jac = jacobian_function(c, wrt, {"terrain_contact": terrain_contact_function(terrain)})
     p = ctypes.c_void_p
-    jac_c = native.symbol("rbs_jac_m", (ctypes.c_double, p, p, p, p, p, p, ctypes.c_int))
+    jac_c = native.symbol("rbs_jac_a", (ctypes.c_double, p, p, p, p, p, p, ctypes.c_int))
     rhs_g = native.symbol("rbs_rhs_g", (ctypes.c_double, p, p, p, p, ctypes.c_int, p, p, ctypes.c_int))
     assert jac_c is not None and rhs_g is not None
     n = len(c.states)
     geo = np.zeros(max(1, _geometry_rhs(c.equations, c.states, c.inputs, c.parameters)[1]))
     u = np.zeros(len(c.inputs))
     u[:3] = 12.0
-    cols = [c.states.index(s) for s in wrt]
     for x in _states(model, 8, seed=5):
         rhs_g(0.0, x.ctypes.data, u.ctypes.data, np.zeros(n).ctypes.data, geo.ctypes.data, 0,
               native.parameters.ctypes.data, native.terrain.ctypes.data, native.n_segments)
@@ -103,4 +105,6 @@ def test_the_c_columns_are_the_python_ones():
         jac(0.0, x, u, jp)
         jac_c(0.0, x.ctypes.data, u.ctypes.data, geo.ctypes.data, jn.ctypes.data, native.parameters.ctypes.data,
               native.terrain.ctypes.data, native.n_segments)
-        np.testing.assert_allclose(jn[:, cols], jp[:, cols], rtol=1e-13, atol=1e-300)
+        momenta = [k for k, s in enumerate(c.states) if s.startswith("p_")]
+        np.testing.assert_allclose(jn[:, momenta], jp[:, momenta], rtol=1e-13, atol=1e-300)
+        np.testing.assert_allclose(jn, jp, rtol=1e-6, atol=1e-7 * np.max(np.abs(jp)))

@@ -42,11 +42,17 @@ class Assign:
     expr: str
     origin: str  # the element, junction or signal that defines it
     call: tuple[str, tuple[str, ...]] | None = None  # (function name, argument expressions)
+    partials_of: tuple[str, ...] = ()
+    """Set on a derivative assignment of an external call (:func:`derivative_assignments`): the call's
+    outputs; the targets are then their partial derivatives by the call's arguments, by forward
+    differences of the call (``_p_<output>__<argument index>``, outputs first)."""
 
     def names_used(self) -> list[str]:
         """The names the expression reads, each once, in the order they appear (so that the
         equations, and the C source built from them, come out the same in every process)."""
         text = self.expr if self.call is None else " ".join(self.call[1])
+        if self.partials_of:
+            text += " " + " ".join(self.partials_of)
         return list(dict.fromkeys(m for m in _NAME.findall(text) if m not in FUNCTIONS))
 
 
@@ -440,13 +446,19 @@ def _derivative(node: ast.expr, wrt: str, dname: Callable[[str], str | None]) ->
     raise NotDifferentiable(f"expression {text(node)}")
 
 
+EXTERNAL_STEP = 1.4901161193847656e-08
+"""The relative step (sqrt of the machine epsilon) of an external call's forward differences: argument a
+moves by EXTERNAL_STEP * max(|a|, 1e-3), as the finite-difference Jacobian's states do."""
+
+
 def derivative_assignments(ordered: list[Assign], states: list[str], wrt: Sequence[str]
                            ) -> tuple[list[Assign], list[tuple[int, int]]]:
     """Forward-mode derivatives of the ordered assignments with respect to the states ``wrt``: the
     assignments ``d_<name>__<s> = ...`` of every variable that depends on a state s of ``wrt``, in
     dependency order, then ``__J_<i>_<j>`` = d(dx_i)/d(x_j) (the Jacobian entries; i, j indices into
-    ``states``). Returns them and the (i, j) of the entries. Probes are left out. A variable that depends
-    on ``wrt`` through an external call raises :class:`NotDifferentiable`."""
+    ``states``). Returns them and the (i, j) of the entries. Probes are left out. An external call on the
+    way (the terrain contact) is differentiated by forward differences of the call alone (an assignment
+    with ``partials_of``, :data:`EXTERNAL_STEP`), the rest exactly."""
     wrt_set = set(wrt)
     order = {s: k for k, s in enumerate(wrt)}
     deps: dict[str, set[str]] = {s: {s} for s in wrt}
@@ -460,10 +472,24 @@ def derivative_assignments(ordered: list[Assign], states: list[str], wrt: Sequen
         dep: set[str] = set().union(*(deps.get(n, set()) for n in used)) if used else set()
         if not dep:
             continue
-        if a.call is not None:
-            raise NotDifferentiable(f"{', '.join(a.targets)} = {a.call[0]}(...) depends on {sorted(dep)[0]}")
         for t in a.targets:
             deps[t] = dep
+        if a.call is not None:  # an external: its partials by forward differences, then the chain rule
+            args = a.call[1]
+            out.append(Assign(tuple(f"_p_{t}__{m}" for t in a.targets for m in range(len(args))), "",
+                              f"partials of {a.origin}", call=a.call, partials_of=a.targets))
+            trees = [ast.parse(x, mode="eval").body for x in args]
+            for s in sorted(dep, key=order.__getitem__):
+                def dname_c(name: str, s: str = s) -> str | None:
+                    if name == s:
+                        return "1.0"
+                    return f"d_{name}__{s}" if s in deps.get(name, ()) and name not in wrt_set else None
+                d_args = [_derivative(tr, s, dname_c) for tr in trees]
+                for t in a.targets:
+                    terms = [f"_p_{t}__{m} * ({d})" for m, d in enumerate(d_args) if d is not None]
+                    if terms:
+                        out.append(Assign((f"d_{t}__{s}",), " + ".join(terms), f"d/d{s} {a.origin}"))
+            continue
         tree = ast.parse(a.expr, mode="eval").body
         for s in sorted(dep, key=order.__getitem__):
             def dname(name: str, s: str = s) -> str | None:
@@ -485,7 +511,7 @@ def derivative_assignments(ordered: list[Assign], states: list[str], wrt: Sequen
 def jacobian_function(model: CompiledModel, wrt: Sequence[str], externals: dict[str, Callable[..., Any]]
                       ) -> Callable[..., None]:
     """``jac(t, x, u, J)``: the columns ``wrt`` of the Jacobian d(dx)/dx (J: n x n, only those entries
-    written) in Python, from the same derivative assignments as the C engine's ``rbs_jac_m``
+    written) in Python, from the same derivative assignments as the C engine's ``rbs_jac_a``
     (:func:`derivative_assignments`), bound to the model's parameters and these externals (the model's)."""
     extra, _ = derivative_assignments(model.equations, model.states, wrt)
     ordered = [a for a in model.equations if not a.targets[0].startswith("__pr_")] + extra
@@ -503,6 +529,16 @@ def jacobian_function(model: CompiledModel, wrt: Sequence[str], externals: dict[
         if target.startswith("__J_"):
             i, j = target[4:].split("_")
             lines.append(f"        J[{i}, {j}] = {_py_expr(a.expr)}")
+        elif a.partials_of:
+            assert a.call is not None
+            fn, args = a.call
+            for m in range(len(args)):
+                moved = [f"_x{k}" if k != m else f"_x{k} + _h" for k in range(len(args))]
+                lines.append(f"        {', '.join(f'_x{k}' for k in range(len(args)))}, = {', '.join(args)},")
+                lines.append(f"        _h = ({EXTERNAL_STEP!r} * max(abs(_x{m}), 1e-3) + _x{m}) - _x{m}")
+                lines.append(f"        _o = {fn}({', '.join(moved)})")
+                for k, t_name in enumerate(a.partials_of):
+                    lines.append(f"        _p_{t_name}__{m} = (_o[{k}] - {t_name}) / _h")
         elif a.call is not None:
             lines.append(f"        {', '.join(a.targets)} = {a.call[0]}({', '.join(a.call[1])})")
         else:

@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from .codegen import Assign, CompiledModel, derivative_assignments
+from .codegen import EXTERNAL_STEP, Assign, CompiledModel, derivative_assignments
 
 _P = ctypes.c_void_p
 METHODS = {"rodas4": 0, "rodas3": 1, "ros34pw2": 2}
@@ -134,55 +134,73 @@ def c_source(ordered: list[Assign], states: list[str], inputs: list[str], params
     """The C source of a model, one translation unit: ``c/rbs.h``, the ``helpers`` (C functions the
     equations call: the rover's terrain contact), the generated part (:func:`generated_c`), then
     the fixed-step loop and the Rosenbrock integrators (``c/rbs_steps.c``, ``c/rbs_ros.c``, ``c/rbs_row.c``).
-    ``analytic_jacobian``: the generated part also holds ``rbs_jac_m`` (:func:`momentum_jacobian_c`), and
-    the integrators take the Jacobian's momentum columns from it instead of finite differences."""
+    ``analytic_jacobian``: the generated part also holds ``rbs_jac_a`` (:func:`jacobian_c`), and the
+    integrators take the Jacobian from it instead of finite differences."""
     fixed = [_INCLUDE_RBS.sub("", fixed_c(name)) for name in _FIXED_C]
     generated = generated_c(ordered, states, inputs, params)
     if analytic_jacobian:
-        generated += momentum_jacobian_c(ordered, states, inputs, params)
+        generated += jacobian_c(ordered, states, inputs, params)
     return "\n".join([fixed_c("rbs.h"), helpers, generated, *fixed])
 
 
-def momentum_jacobian_c(ordered: list[Assign], states: list[str], inputs: list[str], params: dict[str, float]
-                        ) -> str:
-    """``rbs_jac_m``: the Jacobian's columns of the momentum (``p_``) states, from the forward-mode
-    derivatives of the assignments (:func:`.codegen.derivative_assignments`; the Python twin is
-    :func:`.codegen.jacobian_function`). The geometry depends on no momentum: it is read from G, as
-    ``rbs_rhs_g`` stored it at the same point (reuse 1). The columns are zeroed first, then their
-    non-zero entries written; ``RBS_JAC_M`` tells the integrators it is there."""
-    wrt = [s for s in states if s.startswith("p_")]
-    extra, _ = derivative_assignments(ordered, states, wrt)
+def jacobian_c(ordered: list[Assign], states: list[str], inputs: list[str], params: dict[str, float]) -> str:
+    """``rbs_jac_a``: the whole Jacobian d(dx)/dx from the forward-mode derivatives of the assignments
+    (:func:`.codegen.derivative_assignments`; the Python twin is :func:`.codegen.jacobian_function`), an
+    external call (the terrain contact) differentiated by forward differences of the call alone. The
+    geometry's values are read from G, as ``rbs_rhs_g`` stored them at the same point (reuse 0). J is
+    zeroed, then its non-zero entries written; ``RBS_JAC_A`` tells the integrators it is there."""
+    extra, _ = derivative_assignments(ordered, states, states)
     base = [a for a in ordered if not a.targets[0].startswith(("__pr_", "__dx_"))]
     need = _live(base + extra, ("__J_",))
     geo_need = _live(ordered, ("__dx_",))
     geo = [a for a in geometry_assignments(ordered, states, inputs, params) if geo_need.intersection(a.targets)]
     geo_ids = {id(a) for a in geo}
     layout = [t for a in geo for t in a.targets if t in geo_need]  # rbs_rhs_g's G
-    lines = ["#define RBS_JAC_M 1",
-             "void rbs_jac_m(double t, const double* x, const double* u, const double* G, double* J, "
-             "const double* P, const double* T, int nT) {", "    (void)t; (void)P; (void)T; (void)nT; (void)G;"]
-    lines += _c_locals(states, inputs, params, need)
-    lines += [f"    const double {t_name} = G[{k}];" for k, t_name in enumerate(layout) if t_name in need]
-    cols = [states.index(s) for s in wrt]
-    lines.append(f"    static const int cols[] = {{{', '.join(map(str, cols or [0]))}}};")
-    lines.append(f"    for (int i = 0; i < RBS_N; ++i) for (int k = 0; k < {len(cols)}; ++k) "
-                 "J[i * RBS_N + cols[k]] = 0.0;")
+    n = len(states)
+    lines: list[str] = []
     in_g = set(layout)
     for a in base + extra:
         target = a.targets[0]
-        if not (need.intersection(a.targets) or target.startswith("__J_")):
+        used = need.intersection(a.targets)
+        if not (used or target.startswith("__J_")):
             continue
-        if id(a) in geo_ids and in_g.issuperset(need.intersection(a.targets)):
+        if id(a) in geo_ids and in_g.issuperset(used):
             continue
         if target.startswith("__J_"):
             i, j = target[4:].split("_")
-            lines.append(f"    J[{int(i) * len(states) + int(j)}] = {a.expr};  /* {a.origin} */")
+            lines.append(f"    J[{int(i) * n + int(j)}] = {a.expr};  /* {a.origin} */")
+        elif a.partials_of:
+            assert a.call is not None
+            fn, args = a.call
+            live = [t for t in a.targets if t in need]
+            lines.append(f"    double {', '.join(live)};  /* {a.origin} */")
+            lines.append("    {")
+            lines.append(f"        const double {', '.join(f'_x{k} = {x}' for k, x in enumerate(args))};")
+            lines.append(f"        double _o[{len(a.partials_of)}], _h;")
+            for m in range(len(args)):
+                mine = [(k, o) for k, o in enumerate(a.partials_of) if f"_p_{o}__{m}" in need]
+                if not mine:
+                    continue
+                moved = [f"_x{k}" if k != m else f"_x{k} + _h" for k in range(len(args))]
+                lines.append(f"        _h = ({EXTERNAL_STEP!r} * fmax(fabs(_x{m}), 1e-3) + _x{m}) - _x{m};")
+                lines.append(f"        {fn}(T, nT, {', '.join(moved)}, _o);")
+                lines += [f"        _p_{o}__{m} = (_o[{k}] - {o}) / _h;" for k, o in mine]
+            lines.append("    }")
         elif a.call is not None:
             lines += _c_call(a, "    ", "const double ", need)
         else:
             lines.append(f"    const double {target} = {a.expr};")
-    lines.append("}")
-    return "\n".join(lines) + "\n"
+    used_names = set(_NAME_C.findall("\n".join(line.split("/*")[0] for line in lines)))
+    head = ["#define RBS_JAC_A 1",
+            "void rbs_jac_a(double t, const double* x, const double* u, const double* G, double* J, "
+            "const double* P, const double* T, int nT) {", "    (void)t; (void)u; (void)P; (void)T; (void)nT; (void)G;"]
+    head += _c_locals(states, inputs, params, need & used_names)
+    head += [f"    const double {t_name} = G[{k}];" for k, t_name in enumerate(layout) if t_name in used_names]
+    head.append(f"    memset(J, 0, sizeof(double) * {n * n});")
+    return "\n".join([*head, *lines, "}"]) + "\n"
+
+
+_NAME_C = re.compile(r"\b[A-Za-z_][A-Za-z_0-9]*\b")
 
 
 def integrator_rows(pat: np.ndarray) -> tuple[list[int], list[tuple[int, int]]]:
@@ -602,8 +620,11 @@ def build_native(source: str, terrain_segments: np.ndarray, parameters: Sequence
     cc = compiler()
     if cc is None:
         return None
-    digest = hashlib.sha256("\0".join((source, cc, compiler_version(cc), *CFLAGS)).encode()).hexdigest()[:20]
     folder = cache_dir()
+    known = _BUILT.get((source, cc, str(folder), *CFLAGS))
+    if known is not None and known.exists():  # this process built or found it (no hashing, no compiling)
+        return NativeModel(known, terrain_segments, parameters)
+    digest = hashlib.sha256("\0".join((source, cc, compiler_version(cc), *CFLAGS)).encode()).hexdigest()[:20]
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError:
@@ -630,10 +651,16 @@ def build_native(source: str, terrain_segments: np.ndarray, parameters: Sequence
         _evict(folder, lib)
     else:
         try:
-            os.utime(lib)  # last use, for the eviction
+            os.utime(lib)  # last use, for the eviction (once per process and library)
         except OSError:
             pass
+    _BUILT[(source, cc, str(cache_dir()), *CFLAGS)] = lib
     return NativeModel(lib, terrain_segments, parameters)
+
+
+_BUILT: dict[tuple[str, ...], Path] = {}
+"""The library of each (source, compiler, cache folder, flags) this process built or found: a later model of the
+same source skips the source's hash (the sources are tens of kB). The file is still checked to exist."""
 
 
 class EngineChoice:

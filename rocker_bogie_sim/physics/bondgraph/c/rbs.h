@@ -32,9 +32,9 @@ void rbs_rhs(double t, const double* x, const double* u, double* dx, double* pro
  * (reuse 0), or read from G (reuse 1: x differs from the point G was computed at only in momenta). */
 void rbs_rhs_g(double t, const double* x, const double* u, double* dx, double* G, int reuse, const double* P,
                const double* T, int nT);
-/* The Jacobian's momentum columns, analytic (generated when RBS_JAC_M is defined; G as rbs_rhs_g stored it
+/* The Jacobian from the equations' derivatives (generated when RBS_JAC_A is defined; G as rbs_rhs_g stored it
  * at x). */
-void rbs_jac_m(double t, const double* x, const double* u, const double* G, double* J, const double* P,
+void rbs_jac_a(double t, const double* x, const double* u, const double* G, double* J, const double* P,
                const double* T, int nT);
 /* n semi-implicit fixed steps of dt (rbs_steps.c). */
 void rbs_steps(int n, double dt, double* t, double* x, const double* u, double* dx, double* pr,

@@ -167,24 +167,23 @@ static void rbs_solve(const double* J, double g, const double* Gr, const int* pi
  * momenta_only: only those groups are taken anew, the other columns of J kept. */
 static void rbs_jac(rbs_ctx* c, double t, const double* x, const double* f0, const int* cols, int ncol,
                     const int* pat, const int* geo_dep, double* G, double* J, int momenta_only) {
+#ifdef RBS_JAC_A
+    /* from the equations' derivatives: one evaluation, counted as one call (momenta_only: all columns anew) */
+    (void)f0; (void)cols; (void)ncol; (void)pat; (void)geo_dep; (void)momenta_only;
+    rbs_input(c, t);
+    rbs_jac_a(t, x, c->u, G, J, c->P, c->T, c->nT);
+    c->calls++;
+    return;
+#endif
     double xp[RBS_N], fp[RBS_N], d[RBS_N];
     memcpy(xp, x, sizeof xp);
     if (!momenta_only) memset(J, 0, sizeof(double) * RBS_N * RBS_N);
-#ifdef RBS_JAC_M
-    /* the momentum columns from their derivatives (one evaluation, counted as one call) */
-    rbs_input(c, t);
-    rbs_jac_m(t, x, c->u, G, J, c->P, c->T, c->nT);
-    c->calls++;
-#endif
     for (int q = 0; q < ncol;) {
         int cnt = cols[q];
         const int* g = cols + q + 1;
         int reuse = 1;
         for (int k = 0; k < cnt; ++k) if (geo_dep[g[k]]) reuse = 0;
         if (momenta_only && !reuse) { q += cnt + 1; continue; }
-#ifdef RBS_JAC_M
-        if (reuse) { q += cnt + 1; continue; }  /* momenta only: taken above */
-#endif
         for (int k = 0; k < cnt; ++k) {
             int j = g[k];
             double dj = 1.4901161193847656e-08 * fmax(fabs(x[j]), 1e-3);
