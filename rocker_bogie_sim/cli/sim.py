@@ -339,6 +339,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
                   f"({sim / max(cpu, 1e-9):8.1f}x per CPU s)  ({res.rhs_calls} rhs calls{steps})"
                   + (f"  [{res.error}]" if res.error else ""))
         print(f"  {name:<8} start state (settle and statics, once per run): {1e3 * settle_s:.1f} ms")
+    if flat_model.native is not None:
+        from ..sweep.bench import whole_run_lines
+
+        print("\n".join(whole_run_lines(max(repeat, 10))))
     model = flat_model
     stepper = Stepper(model, start_state(model, 0.0), 1e-3)
     u = np.zeros(len(model.compiled.inputs))
