@@ -21,7 +21,6 @@ import statistics
 import tempfile
 from pathlib import Path
 
-
 SPEC = """
 terrain: {kind: step, start_m: 0.85}
 duration_s: 10
@@ -68,7 +67,6 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["ROCKER_BOGIE_CACHE"] = str(Path(tmp) / "cache")  # empty: the first build compiles
         from rocker_bogie_sim.physics.bondgraph import native
-
         from rocker_bogie_sim.sweep.bench import whole_run_lines
 
         print(f"load average at the start: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
