@@ -2,7 +2,7 @@
 
 Both integrate the same generated ``f(t, x, u)`` (:mod:`.rover_model`). The offline runner
 uses, with the C engine, an adaptive Rosenbrock method in C (``rbs_ros`` in
-:mod:`.bondgraph.native`: RODAS4 by default, a finite-difference Jacobian per step, error
+:mod:`.bondgraph.native`: RODAS4 by default, a Jacobian per step (analytic for the rover), error
 control on rtol/atol, samples from a cubic Hermite interpolant, the blow-up checks at each
 sample), many steps per call; ``method="lsoda"`` (and the Python engine) uses
 ``scipy.integrate.solve_ivp`` (LSODA, stiff/non-stiff switching) instead. The real-time

@@ -4,9 +4,10 @@ The C source is produced from the very sequence of assignments that makes the Py
 (:func:`c_source`), so the two engines compute the same thing; a test compares them. A
 fixed-step loop (:func:`NativeModel.steps`) runs the real-time stepper in C as well, and an
 adaptive Rosenbrock integrator (:func:`NativeModel.ros`, C function ``rbs_ros``) the offline
-runs: RODAS4 (or RODAS3), a forward-difference Jacobian at every step (columns grouped by the
-equations' structure, :func:`jacobian_structure`), the stage systems solved with the integrator
-rows (x' = p / m) eliminated, error control on rtol/atol (RMS norm, step rejection), and the
+runs: RODAS4 (or RODAS3), a Jacobian at every step (the model's derivatives, ``rbs_jac_a`` from
+:func:`jacobian_c`, where the source was made with ``analytic_jacobian``; else forward differences
+with the columns grouped by the equations' structure, :func:`jacobian_structure`), the stage systems
+solved with the integrator rows (x' = p / m) eliminated, error control on rtol/atol (RMS norm, step rejection), and the
 samples from a cubic Hermite interpolant with their probes and blow-up checks, many steps per
 call. :func:`NativeModel.row` (C ``rbs_row``, ``c/rbs_row.c``) is the same loop with the Rosenbrock-W
 method ROS34PW2, whose order holds with an approximate Jacobian: one Jacobian serves several steps
