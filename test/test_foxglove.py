@@ -96,6 +96,6 @@ def test_the_spatial_layout_plots_six_wheels_and_the_four_steering_angles_by_the
     measured = _indexed(config, "/joint_states.position")
     assert sorted(JOINTS3D[k] for k, _ in measured) == sorted(f"steer_{n}" for n in STEERED_NAMES)
     assert all(JOINTS3D[k] == f"steer_{label.split()[0]}" for k, label in measured)
-    # steering_angles has no stamp in its header: plotted by receive time
+    # the controller stamps steering_angles: plotted on its stamps, as joint_states are
     assert {p["timestampMethod"] for panel in config.values() for p in panel.get("paths", [])
-            if p["value"].startswith("/steering_angles")} == {"receiveTime"}
+            if p["value"].startswith("/steering_angles")} == {"headerStamp"}

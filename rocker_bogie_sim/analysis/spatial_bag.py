@@ -3,9 +3,10 @@
 Read with the project's bag reader (rosbags' deserialiser, :mod:`..bag.reader`): the pose from
 ``/odom`` (G and the body quaternion) joined on the stamp with ``/joint_states`` (the rockers,
 bogies and steering), the commands from ``/cmd_vel`` and ``/steering_angles``, the terrain from
-metadata.yaml's ``terrain`` (custom_data). Times are the bag's log times (when the recorder
-received each message; the simulated time in an offline bag), since the controller's commands
-carry no stamp.
+metadata.yaml's ``terrain`` (custom_data). Times are the plant's stamps (of /odom; the simulated
+time in an offline bag) and the controller's stamps on ``/steering_angles``; an unstamped message
+(``/cmd_vel``, or ``/steering_angles`` in a bag recorded before the controller stamped it) is put
+at the plant's stamp of the instant the recorder received it.
 """
 
 from __future__ import annotations
@@ -82,9 +83,20 @@ def track_from_bag(bag: str | Path) -> Track3D:
         if q is None:
             continue
         p, o, tw = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
-        rows.append((ts, (p.x, p.y, p.z), (o.w, o.x, o.y, o.z), tw.linear.x, tw.angular.z, q))
+        rows.append((_stamp_ns(m), (p.x, p.y, p.z), (o.w, o.x, o.y, o.z), tw.linear.x, tw.angular.z, q, ts))
     if not rows:
         raise SpatialBagError(f"{path}: odom and joint_states share no stamp")
+    # The time axis is the plant's stamps; an unstamped message (cmd_vel, steering_angles of older bags) is put
+    # where the plant's stamps were when the bag received it.
+    log_ns = np.array([r[6] for r in rows], dtype=float)
+    stamp_ns = np.array([r[0] for r in rows], dtype=float)
+
+    def stamp_of(ts: int, m: Any) -> float:
+        header = getattr(m, "header", None)
+        if header is not None and (header.stamp.sec or header.stamp.nanosec):
+            return float(_stamp_ns(m))
+        return float(np.interp(float(ts), log_ns, stamp_ns))
+
     t0_ns = rows[0][0]
     poses = Poses3D(np.array([(r[0] - t0_ns) * 1e-9 for r in rows]), np.array([r[1] for r in rows], dtype=float),
                     np.array([r[2] for r in rows], dtype=float), [joints_from_named(r[5]) for r in rows])
@@ -93,12 +105,12 @@ def track_from_bag(bag: str | Path) -> Track3D:
                     custom_data=_custom_data(path))
     cmds = msgs.get("/cmd_vel", [])
     if cmds:
-        track.cmd_t_s = np.array([(ts - t0_ns) * 1e-9 for ts, _ in cmds])
+        track.cmd_t_s = np.array([(stamp_of(ts, m) - t0_ns) * 1e-9 for ts, m in cmds])
         track.cmd_v_m_s = np.array([float(m.linear.x) for _, m in cmds])
         track.cmd_yaw_rate_rad_s = np.array([float(m.angular.z) for _, m in cmds])
     steer = msgs.get("/steering_angles", [])
     if steer:
-        track.steer_cmd_t_s = np.array([(ts - t0_ns) * 1e-9 for ts, _ in steer])
+        track.steer_cmd_t_s = np.array([(stamp_of(ts, m) - t0_ns) * 1e-9 for ts, m in steer])
         track.steer_cmd_rad = {n: np.array([dict(zip(m.names, m.angles, strict=False)).get(n, np.nan)
                                             for _, m in steer], dtype=float) for n in STEERED_NAMES}
     return track

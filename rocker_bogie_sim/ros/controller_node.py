@@ -12,7 +12,8 @@ target is 0.
 ``model`` spatial drives the spatial plant (``control/spatial.py``): ``mode`` ``speed`` turns cmd_vel
 (linear.x, angular.z) through the corner-steering inverse kinematics into four steering angles
 (``steering_angles``) and six wheel speeds, each held by a PI loop; ``skid`` steers by the wheel
-speeds alone (steering angles 0). It uses only ``joint_states`` and ``cmd_vel``.
+speeds alone (steering angles 0). It uses only ``joint_states`` and ``cmd_vel``. Each tick's
+``steering_angles`` and ``wheel_voltages`` carry the tick's instant (the node's clock) as their stamp.
 
 Bad input never reaches the output (the rules are in ``control/node_logic.py``): a non-finite
 cmd_vel is rejected (the last valid one stays, and times out); a joint_states or imu reading with
@@ -46,6 +47,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rocker_bogie_msgs.msg import MotorStates, SteeringAngles, WheelVoltages  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
 
 from .. import params_schema as schema  # noqa: E402
 from ..control.laws import LAWS, SpeedLaw, make_law  # noqa: E402
@@ -182,8 +184,9 @@ class ControllerNode(Node):
             if hold is not None and "rejected" not in hold:
                 self.get_logger().warning(f"{hold}: wheels at 0 V")
         volts, steer = out
-        self.pub_steer.publish(SteeringAngles(names=self._steered, angles=steer))
-        self.pub.publish(WheelVoltages(names=self._names3d, volts=volts))
+        stamp = self.get_clock().now().to_msg()  # both commands of the tick carry its instant
+        self.pub_steer.publish(SteeringAngles(header=Header(stamp=stamp), names=self._steered, angles=steer))
+        self.pub.publish(WheelVoltages(header=Header(stamp=stamp), names=self._names3d, volts=volts))
 
     def _publish_diagnostics3d(self) -> None:
         assert self.spatial is not None
@@ -292,7 +295,8 @@ class ControllerNode(Node):
                 self.get_logger().warning(f"{hold}: wheels at 0 V")
             elif hold is None:
                 self.get_logger().info("valid inputs again: the law runs")
-        self.pub.publish(WheelVoltages(names=list(WHEEL_ORDER), volts=volts))
+        self.pub.publish(WheelVoltages(header=Header(stamp=self.get_clock().now().to_msg()), names=list(WHEEL_ORDER),
+                                       volts=volts))
 
     def _publish_diagnostics(self) -> None:
         ctl = self.ctl
@@ -325,7 +329,8 @@ class ControllerNode(Node):
 
     def stop(self) -> None:
         names = self._names3d if self.spatial is not None else list(WHEEL_ORDER)
-        self.pub.publish(WheelVoltages(names=names, volts=[0.0] * len(names)))
+        self.pub.publish(WheelVoltages(header=Header(stamp=self.get_clock().now().to_msg()), names=names,
+                                       volts=[0.0] * len(names)))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -176,8 +176,18 @@ def test_skid_mode_turns_by_the_wheel_speeds_alone_with_the_steering_at_zero(spa
                 pub.publish(cmd)
                 last[0] = time.monotonic()
 
+        from rocker_bogie_msgs.msg import WheelVoltages
+
         steering: list[Any] = []
-        h.node.create_subscription(SteeringAngles, "steering_angles", steering.append, 10)
+        received: list[tuple[float, Any]] = []  # (wall clock at receipt, steering_angles)
+        volts: list[Any] = []
+
+        def on_steering(m: Any) -> None:
+            steering.append(m)
+            received.append((time.time(), m))
+
+        h.node.create_subscription(SteeringAngles, "steering_angles", on_steering, 100)
+        h.node.create_subscription(WheelVoltages, "wheel_voltages", volts.append, 100)
         assert h.spin_until(lambda: bool(steering), 30.0, every=drive), "no steering_angles from the skid controller"
         h.wait_s(1.0, every=drive)  # 2 s simulated: the corners back at 0, the wheels at their speeds
         n = len(h.odom)
@@ -189,6 +199,13 @@ def test_skid_mode_turns_by_the_wheel_speeds_alone_with_the_steering_at_zero(spa
         rate = (yaw[-1] - yaw[0]) / (t[-1] - t[0])
         assert -0.3 < rate < -0.02, rate  # the commanded sign, below the command (side slip)
         assert all(a == 0.0 for m in steering for a in m.angles) and len(steering[-1].names) == 4
+        # Stamped by the controller's clock (the wall clock here) at its tick, the tick's wheel_voltages alike.
+        stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in steering]
+        assert all(s > 0.0 for s in stamps) and stamps == sorted(stamps)
+        assert all(0.0 <= t - (m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) < 1.0 for t, m in received)
+        volt_stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for m in volts if len(m.names) == 6}
+        same = [m for m in steering if (m.header.stamp.sec, m.header.stamp.nanosec) in volt_stamps]
+        assert len(same) >= len(steering) // 2, (len(same), len(steering))
         js = h.joints[-1]
         q = dict(zip(js.name, js.position, strict=True))
         assert all(abs(q[f"steer_{n}"]) < 0.01 for n in STEERED_NAMES), q
