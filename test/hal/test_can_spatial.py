@@ -215,6 +215,34 @@ def test_close_stops_and_releases_every_axis():
         r.emu_bus.shutdown()
 
 
+def test_a_released_steering_servo_goes_limp_and_the_wheel_turns_on_freely():
+    """Released mid-slew (close: ODrive IDLE, VESC SET_CURRENT 0), a servo has no holding torque: with the
+    contact point on the steering axis (flat ground) nothing brakes the wheel, so it keeps the slew rate
+    (the rate limit) as a free rotor does; a servo holding its angle would stop within milliseconds."""
+    rate_limit = P3.steering.rate_limit_rad_s
+    for protocol in ("vesc", "odrive"):
+        r = Rig3D(protocol)
+        r.start()
+        r.backend.steer([1.2] * 4)  # far: the servos slew at their rate limit
+        r.run(0.2, [0.0] * 6)
+        a0 = r.emu.status()["steer_rad"]
+        r.run(0.01, [0.0] * 6)
+        a1 = r.emu.status()["steer_rad"]
+        assert all((y - x) / 0.01 == pytest.approx(rate_limit, rel=0.02) for x, y in zip(a0, a1, strict=True))
+        assert all(x < 1.0 for x in a1)  # still on the way
+        r.backend.close()
+        r.emu.step(r.t + DT_S)
+        st = r.emu.status()
+        assert st["steer_target_rad"] == [None] * 4, protocol  # released: limp
+        a2 = st["steer_rad"]
+        r.emu.step(r.t + DT_S + 0.1)
+        a3 = r.emu.status()["steer_rad"]
+        for x, y in zip(a2, a3, strict=True):
+            assert (y - x) / 0.1 == pytest.approx(rate_limit, rel=0.1), (protocol, x, y)
+        r.sniff.shutdown()
+        r.emu_bus.shutdown()
+
+
 # ----------------------------------------------------------------- config: the can: section of rover3d.yaml
 def tree_with(**can: Any) -> dict[str, Any]:
     tree = yaml.safe_load(config_file("rover3d.yaml").read_text())

@@ -56,8 +56,9 @@ class EmulatedController(ABC):
     STEER: ClassVar[bool] = False  # a steering servo (spatial emulator): ``wheel`` indexes the steered wheels
 
     def steer_target_rad(self, angle_rad: float) -> float:
-        """Steering servos: the angle (rad) the servo drives to now, from its measured ``angle_rad`` (a
-        released or disarmed servo holds where it is)."""
+        """Steering servos: the angle (rad) the servo drives to now, from its measured ``angle_rad``; ``math.inf``
+        (the plant's servo released, ``plant3d.SERVO_OFF_RAD``) for a released or disarmed servo: limp, no
+        holding torque."""
         return angle_rad
 
     def __init__(self, cid: int, wheel: int, drives_plant: bool, params: RoverParams) -> None:

@@ -145,7 +145,8 @@ class OdriveSteerController(OdriveController):
     sets the servo's target, ``turns x 2 pi / gear_ratio`` rad at the steering axis; the plant's
     servo model (rate and torque limits) drives the angle there. The encoder estimates report the
     steering motor (angle x gear_ratio / 2 pi turns). Disarmed (IDLE, an error, another control
-    mode), the servo holds the angle it has (the plant's servo has no limp mode)."""
+    mode), the axis is off: the servo is limp (no holding torque) and the wheel turns freely about its
+    steering axis."""
 
     STEER: ClassVar[bool] = True
 
@@ -169,7 +170,7 @@ class OdriveSteerController(OdriveController):
         return not self.armed()
 
     def steer_target_rad(self, angle_rad: float) -> float:
-        return self.pos_setpoint_rev * 2.0 * math.pi / self.gear_ratio if self.armed() else angle_rad
+        return self.pos_setpoint_rev * 2.0 * math.pi / self.gear_ratio if self.armed() else math.inf
 
     def motor_voltage(self, wheel_rad_s: float, v_bus: float) -> float:
         return 0.0

@@ -5,12 +5,14 @@ The drive controllers are the planar emulator's (VESC SET_DUTY, ODrive torque or
 one per wheel (front_left ... rear_right). The steering controllers take the position command of
 their protocol (ODrive Set_Input_Pos in motor turns with ``can.steer_gear_ratio``; VESC SET_POS in
 degrees) and set the plant's servo target; the plant's servo model (``steering:`` of the rover3d
-config: rate and torque limits) turns the wheel, and the feedback reports the plant's angle. Fault
+config: rate and torque limits) turns the wheel, and the feedback reports the plant's angle. A
+released or disarmed steering controller leaves its servo limp (no torque). Fault
 targets: a wheel name (``front_left`` ...), ``steer_<wheel>`` for a steering controller, ``all`` or an id.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -121,7 +123,7 @@ class SpatialCanEmulator(CanEmulator):
             "wheel_rad": [float(v) for v in s.joint_position[self.WHEEL_Q0:self.WHEEL_Q0 + n]],
             "current_a": [float(v) for v in s.current],
             "steer_rad": [float(v) for v in s.joint_position[self.STEER_Q0:self.STEER_Q0 + len(STEER_NAMES)]],
-            "steer_target_rad": [float(v) for v in s.steer_command],
+            "steer_target_rad": [float(v) if math.isfinite(v) else None for v in s.steer_command],  # None: limp
             "position_m": [float(v) for v in s.position_m],
             "counters": dict(self.counters), "sent": dict(self.sent_by_kind),
         }

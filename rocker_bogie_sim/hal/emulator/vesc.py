@@ -7,6 +7,7 @@ temperatures stay at 25 degC.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from .. import can_vesc
@@ -77,8 +78,8 @@ class VescSteerController(VescController):
     """A VESC steering servo of the spatial rover in position mode: SET_POS (degrees of the PID's
     encoder on the steering axis, 0 ... 360) sets the servo's target; the plant's servo model drives
     the angle there. STATUS_4's PID position reports the angle (0 ... 360 degrees). Any other command,
-    or no command for ``command_timeout_s``, releases it: it holds the angle it has (the plant's servo
-    has no limp mode)."""
+    or no command for ``command_timeout_s``, releases it (the firmware's timeout releases the motor):
+    limp, no holding torque, the wheel turns freely about its steering axis."""
 
     STEER: ClassVar[bool] = True
 
@@ -104,7 +105,7 @@ class VescSteerController(VescController):
         return False
 
     def steer_target_rad(self, angle_rad: float) -> float:
-        return angle_rad if self.pos_deg is None else can_vesc.pid_pos_deg_to_angle(self.pos_deg)
+        return math.inf if self.pos_deg is None else can_vesc.pid_pos_deg_to_angle(self.pos_deg)
 
     def motor_voltage(self, wheel_rad_s: float, v_bus: float) -> float:
         return 0.0

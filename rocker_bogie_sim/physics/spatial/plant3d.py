@@ -25,7 +25,8 @@ Generalised velocities, each a 1-junction with its inertia (integral causality e
   the equations as in Lagrange's with relative coordinates.
 * ``1_s{corner}``: each corner's steering rate (I = the steering inertia); the servo is an Se:
   rate command = k_p (command - angle), clipped to the rate limit; torque = k_v (rate command -
-  rate), clipped to the torque limit.
+  rate), clipped to the torque limit; a command beyond ``SERVO_OFF_RAD`` (``math.inf``) releases the
+  servo (no torque).
 * **Orientation**: a unit quaternion (w, x, y, z), states ``q0`` ... ``q3``. Its kinematics
   q' = q (x) (0, w) / 2 is a power-free sub-graph: per component a 0-junction summing
   rotation-modulated transformers from ``1_wx``, ``1_wy``, ``1_wz`` (moduli the quaternion's
@@ -75,6 +76,9 @@ from .terrain25d import Terrain25D
 
 QUATERNION_GAIN_1_S = 10.0
 """lambda of the quaternion's norm stabilisation q' += lambda (1 - |q|^2) q (1/s)."""
+SERVO_OFF_RAD = 1000.0
+"""A steering command beyond +-this (e.g. ``math.inf``) releases the servo: no torque, the wheel turns
+freely about its steering axis (a controller disarmed or timed out)."""
 INPUTS3D = (*(f"u_{w}" for w in WHEELS3D), *(f"steer_{c}" for c in CORNERS))
 """Inputs: armature voltages of the six motors (V), then the four commanded steering angles (rad)."""
 AXES = ("x", "y", "z")
@@ -344,9 +348,9 @@ def _signals(params: Rover3DParams, slots: tuple[str, ...] = ("",)) -> list[Assi
     for c in CORNERS:
         rate_cmd = (f"fmax(-{_r(st.rate_limit_rad_s)}, fmin({_r(st.rate_limit_rad_s)}, "
                     f"{_r(st.position_gain_1_per_s)} * (steer_{c} - sigma_{c})))")
-        a(f"tau_servo_{c}", f"fmax(-{_r(st.torque_limit_nm)}, fmin({_r(st.torque_limit_nm)}, "
-          f"{_r(st.velocity_gain_nm_s_per_rad)} * ({rate_cmd} - p_I_s{c} / {_r(st.steer_inertia_kg_m2)})))",
-          f"steering servo {c}")
+        a(f"tau_servo_{c}", f"when({_r(SERVO_OFF_RAD)} - fabs(steer_{c}), fmax(-{_r(st.torque_limit_nm)}, "
+          f"fmin({_r(st.torque_limit_nm)}, {_r(st.velocity_gain_nm_s_per_rad)} * ({rate_cmd} - p_I_s{c} / "
+          f"{_r(st.steer_inertia_kg_m2)}))))", f"steering servo {c} (released: no torque)")
 
     def vec(name: str) -> tuple[str, ...]:
         return (f"{name}_x", f"{name}_y", f"{name}_z")
