@@ -22,7 +22,8 @@ plant:
     imu_accel_bias_m_s2: 0.0
     imu_orientation_noise_rad: 0.0   # model spatial: per body axis
     imu_orientation_bias_rad: 0.0
-    realtime_priority: 0            # 1 ... 99: the loop thread on SCHED_FIFO (where permitted)
+    realtime_priority: 0            # 1 ... 99: the loop thread on SCHED_FIFO, the executor one below (where permitted)
+    switch_interval_ms: 5.0         # the interpreter's thread switch interval (CPython's default)
     # hardware backends only: the motor controllers on the CAN bus
     can:
       interface: "socketcan"      # python-can interface (socketcan, virtual, udp_multicast, ...)

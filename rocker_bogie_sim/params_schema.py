@@ -119,8 +119,12 @@ PLANT = _table(
     Option("imu_orientation_bias_rad", 0.0, "imu, model spatial: orientation bias, a rotation by this angle about "
                                             "each body axis", "rad", -1.0, 1.0, read_only=True),
     Option("realtime_priority", 0, "SCHED_FIFO priority of the plant's loop thread (1 ... 99; 0: the normal "
-                                   "scheduler); where not permitted, a warning and the normal scheduler", "", 0, 99,
+                                   "scheduler), the executor's thread one below; where not permitted, a warning "
+                                   "and the normal scheduler", "", 0, 99,
            read_only=True),
+    Option("switch_interval_ms", 5.0, "the interpreter's thread switch interval (sys.setswitchinterval; 5 ms is "
+                                      "CPython's default): how long a thread that wants the GIL waits before the "
+                                      "holder is asked to let it go", "ms", 0.05, 100.0, read_only=True),
     Option("publish_link_tf", True, "publish the links on /tf and /tf_static and the URDF on robot_description "
                                     "(false: robot_state_publisher does; odom -> base_link always)", read_only=True),
     # Hardware backends only (passed to them as options without the "can." prefix).

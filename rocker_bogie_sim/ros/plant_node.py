@@ -164,8 +164,19 @@ class PlantNode(Node):
         # over them took milliseconds, in the loop thread's way).
         gc.collect()
         gc.freeze()
+        # A thread that wants the GIL while another runs Python waits up to this long before the holder is asked
+        # to let it go (measured: 0.5 ms gave more late ticks than CPython's 5 ms with realtime_priority).
+        sys.setswitchinterval(c["switch_interval_ms"] / 1000.0)
         self._thread = threading.Thread(target=self._loop, name="plant_loop", daemon=True)
         self._thread.start()
+        self._prioritise_executor(int(c["realtime_priority"]))
+
+    def _prioritise_executor(self, priority: int) -> None:
+        """With ``realtime_priority`` P >= 2, the executor's thread (this one) on SCHED_FIFO at P - 1, after the
+        set-up (the threads it started stay on the normal scheduler): on the normal scheduler it was preempted
+        while it held the GIL, and the loop thread waited for it (measured once 68 ms)."""
+        if priority > 1:
+            use_realtime_priority(priority - 1)  # the loop thread warns if it is not permitted
 
     def _log(self, level: str, text: str) -> None:  # one call per severity: rclpy keys a logging call by its line
         if level == "error":
@@ -209,15 +220,14 @@ class PlantNode(Node):
     # ----------------------------------------------------------------- loop
     def _loop(self) -> None:
         """The tick at every period on the monotonic clock, until stop(); a late tick is not repeated."""
-        # SCHED_FIFO for this thread only: the executor's thread stays on the normal scheduler (on FIFO too, a
-        # plant was seen not to exit on SIGTERM).
+        # SCHED_FIFO at realtime_priority for this thread, one below for the executor's (_prioritise_executor);
+        # the DDS threads stay on the normal scheduler.
         problem = use_realtime_priority(int(self._cfg["realtime_priority"]))
         if problem is not None:
             self.get_logger().warning(problem)
         next_s = time.monotonic() + self._period_s
         while not self._halt.is_set():
-            wait_s = next_s - time.monotonic()
-            if wait_s > 0.0 and self._halt.wait(wait_s):
+            if self._wait_until(next_s):
                 break
             try:
                 self._tick()
@@ -229,6 +239,11 @@ class PlantNode(Node):
             now = time.monotonic()
             if next_s <= now:  # fell behind by a whole period: resynchronise
                 next_s = now + self._period_s
+
+    def _wait_until(self, deadline_s: float) -> bool:
+        """Sleep until the monotonic instant ``deadline_s``; True when stop() was asked meanwhile."""
+        wait_s = deadline_s - time.monotonic()
+        return wait_s > 0.0 and self._halt.wait(wait_s)
 
     def _tick(self) -> None:
         now = time.monotonic()

@@ -106,19 +106,24 @@ def run_node(make: Callable[[], Any], prog: str, args: list[str] | None = None, 
     try:
         node = make()
     except STARTUP_ERRORS as exc:
+        if not rclpy.ok():  # SIGINT or SIGTERM while the node was being built: a stop, not a bad start
+            rclpy.try_shutdown()
+            return 0
         print(f"{prog}: error: {startup_problem(exc)}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor(context=node.context)
-    executor.add_node(node)
+    executor: SingleThreadedExecutor | None = None
     try:
-        while node.context.ok():
-            executor.spin_once(timeout_sec=SPIN_WAKE_S)
+        if node.context.ok():  # a signal since make(): no executor (rclpy's half-made one complains when collected)
+            executor = SingleThreadedExecutor(context=node.context)  # raises if a signal comes just now
+            executor.add_node(node)
+            while node.context.ok():
+                executor.spin_once(timeout_sec=SPIN_WAKE_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
-        # A signal shut the context down while a callback was publishing: that callback's
-        # error is part of the shutdown. Any other error is real.
+        # A signal shut the context down while a callback was publishing (or before the executor
+        # was made): that error is part of the shutdown. Any other error is real.
         if node.context.ok():
             raise
     finally:
@@ -126,7 +131,8 @@ def run_node(make: Callable[[], Any], prog: str, args: list[str] | None = None, 
             node.stop()
         except Exception:  # the context may be gone already: nothing more to send
             pass
-        executor.shutdown(timeout_sec=1.0)
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

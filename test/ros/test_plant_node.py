@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import subprocess
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -205,6 +207,62 @@ def test_sigterm_is_a_clean_exit():
     out, _ = proc.communicate(timeout=15)
     assert proc.returncode == 0, out
     assert "Traceback" not in out
+
+
+def _until_up(proc: subprocess.Popen[str]) -> str:
+    """The plant's output up to its "plant up" line (or its end)."""
+    assert proc.stdout is not None
+    lines = []
+    for line in proc.stdout:
+        lines.append(line)
+        if "plant up" in line:
+            break
+    return "".join(lines)
+
+
+def _scheduling(pid: int) -> dict[int, tuple[int, int]]:
+    """(policy, real-time priority) of each thread of process ``pid``, by thread id (/proc/PID/task/TID/stat)."""
+    out = {}
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        fields = (task / "stat").read_text().rsplit(")", 1)[1].split()
+        out[int(task.name)] = (int(fields[38]), int(fields[37]))  # stat fields 41 and 40
+    return out
+
+
+def test_realtime_priority_puts_the_loop_and_the_executor_on_sched_fifo_and_sigterm_still_exits():
+    """realtime_priority 50: the loop thread on SCHED_FIFO 50, the executor's (the main thread) on 49, every
+    other thread (DDS, the signal handler) on the normal scheduler; SIGTERM ends it cleanly."""
+    proc = start_plant("realtime_priority:=50")
+    lines = _until_up(proc)
+    try:
+        end = time.monotonic() + 10.0
+        while True:  # the loop thread sets its own priority when it starts
+            threads = _scheduling(proc.pid)
+            if sum(policy == os.SCHED_FIFO for policy, _ in threads.values()) >= 2 or time.monotonic() > end:
+                break
+            time.sleep(0.05)
+    finally:
+        proc.terminate()
+    out, _ = proc.communicate(timeout=15)
+    out = lines + out
+    assert proc.returncode == 0 and "Traceback" not in out, out
+    if "SCHED_FIFO is not permitted" in out:
+        pytest.skip("SCHED_FIFO is not permitted here")
+    fifo = sorted(prio for policy, prio in threads.values() if policy == os.SCHED_FIFO)
+    assert fifo == [49, 50], threads
+    assert threads[proc.pid] == (os.SCHED_FIFO, 49)  # the main thread runs the executor
+    assert all(policy == os.SCHED_OTHER for policy, prio in threads.values() if prio == 0), threads
+
+
+def test_sigterm_just_after_start_up_is_a_clean_exit():
+    """SIGTERM as soon as the node says it is up (before or while its executor is made): status 0, no traceback
+    (it was status 1 with rclpy's "context is not valid" from the executor's guard condition)."""
+    proc = start_plant()
+    lines = _until_up(proc)
+    proc.terminate()
+    out, _ = proc.communicate(timeout=15)
+    out = lines + out
+    assert "plant up" in out and proc.returncode == 0 and "Traceback" not in out, out
 
 
 @pytest.mark.parametrize(("param", "match"), [
