@@ -15,7 +15,8 @@ publication) and the overruns the plant counted. Run it inside a loopback-only n
 ``--floor``: the machine's floor, side by side: a bare 100 Hz absolute-deadline sleep loop in Python
 without ROS (``tick_floor.py``) runs in a process of its own during the plant's measurement, and
 after it, the same loop while a second Python thread busy-loops (the GIL hand-off), at the default
-and at a 0.5 ms switch interval.
+and at a 0.5 ms switch interval. With ``-p realtime_priority:=N`` the loop beside the plant runs on
+SCHED_FIFO N as the plant's loop thread does.
 ``--probe``: the plant's loop sleeps in the C probe of ``tick_floor.py`` (``plant_probe.py``), which
 splits each tick's lateness into the kernel's wake-up and the wait for the GIL after it.
 ``--env NAME=VALUE``: an environment variable of the plant process (``plant_probe.py`` reads some).
@@ -114,7 +115,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         time.sleep(1.0)
         if args.floor:  # the bare loop in a process of its own, over the same seconds as the plant
             floor = subprocess.Popen([sys.executable, str(Path(tick_floor.__file__)), "--json",
-                                      "--seconds", str(args.seconds)], stdout=subprocess.PIPE, text=True)
+                                      "--seconds", str(args.seconds), *_fifo(args)], stdout=subprocess.PIPE, text=True)
         arrivals.clear()
         status.clear()
         cpu0, wall0 = cpu_seconds(plant.pid), time.monotonic()
@@ -168,6 +169,12 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
                                                 "p99": float(np.percentile(rq, 99)), "max": max(rq)}
             result["probe"]["phases"] = {k: v[first:last] for k, v in data.get("phases", {}).items()}
     return result
+
+
+def _fifo(args: argparse.Namespace) -> list[str]:
+    """The floor loop's SCHED_FIFO option: the plant's realtime_priority, if one is given."""
+    prio = [p.split(":=", 1)[1] for p in args.param if p.startswith("realtime_priority:=")]
+    return ["--fifo", prio[-1]] if prio and int(prio[-1]) > 0 else []
 
 
 def tick_floor_run(seconds: float, switch_interval_ms: float | None) -> dict[str, Any]:
@@ -247,7 +254,9 @@ def report(result: dict[str, Any]) -> None:
                 print(f"      {name:10s} {np.percentile(v, 50):7.3f} {np.percentile(v, 99):7.3f} "
                       f"{v[slow[:len(v)]].mean():7.3f}")
     if "floor" in result:
-        print("  the machine's floor, bare 100 Hz Python loop (no ROS) in a process beside the plant, same seconds:")
+        fifo = result["floor"].get("fifo") or 0
+        print("  the machine's floor, bare 100 Hz Python loop (no ROS) in a process beside the plant, same seconds"
+              + (f", on SCHED_FIFO {fifo} as the plant's loop:" if fifo else ":"))
         print(_indent(tick_floor.describe(result["floor"])))
         for busy in result["floor_busy"]:
             print(f"  the same loop after the plant, with a busy Python thread beside it, switch interval "
