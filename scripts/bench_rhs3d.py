@@ -9,6 +9,8 @@ column of a momentum). Printed: microseconds per call, the fastest of ``--batche
 the states, measured in this run. ``--callgrind`` runs the driver under valgrind's callgrind
 instead (one pass) and prints instructions per call, a count that does not depend on the load:
 the whole call, and the terrain section contact (``terrain_sec``, six wheels) inside it.
+``--analytic-jacobian`` builds the models with ``rbs_jac_a`` (minutes of compiling the first time on
+terrain with faces); ``--callgrind`` then also counts one Jacobian per state.
 """
 
 from __future__ import annotations
@@ -59,6 +61,19 @@ __attribute__((noinline)) static void run_rhs_g(const double* X, int ns, const d
     if (reuse) rbs_rhs_g(0.0, X, u, dx, G, 0, P, T, nT);  /* one geometry (the first state's) for every call */
     for (int k = 0; k < ns; ++k) { rbs_rhs_g(0.0, X + (long)k * RBS_N, u, dx, G, reuse, P, T, nT); *acc += dx[0]; }
 }
+#ifdef RBS_JAC_A
+/* the analytic Jacobian at each state, the geometry stored by rbs_rhs_g at the same state first */
+__attribute__((noinline)) static void run_jac(const double* X, int ns, const double* u, const double* P,
+                                              const double* T, int nT, double* acc) {
+    static double G[RBS_NG], J[RBS_N * RBS_N];
+    double dx[RBS_N];
+    for (int k = 0; k < ns; ++k) {
+        rbs_rhs_g(0.0, X + (long)k * RBS_N, u, dx, G, 0, P, T, nT);
+        rbs_jac_a(0.0, X + (long)k * RBS_N, u, G, J, P, T, nT);
+        *acc += J[0];
+    }
+}
+#endif
 int main(int argc, char** argv) {
     long nx, nu, nT, nP;
     double* X = load(argv[1], &nx); double* u = load(argv[2], &nu); double* T = load(argv[3], &nT);
@@ -74,6 +89,9 @@ int main(int argc, char** argv) {
         if (t2 - t1 < best[1]) best[1] = t2 - t1;
         if (t3 - t2 < best[2]) best[2] = t3 - t2;
     }
+#ifdef RBS_JAC_A
+    if (only_rhs) run_jac(X, ns, u, P, T, nt, &acc);
+#endif
     printf("%d %.4f %.4f %.4f %g\n", ns, 1e6 * best[0] / ns, 1e6 * best[1] / ns, 1e6 * best[2] / ns, acc);
     return 0;
 }
@@ -93,6 +111,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--batches", type=int, default=20)
     ap.add_argument("--callgrind", action="store_true", help="instructions per call under valgrind (no timing)")
+    ap.add_argument("--analytic-jacobian", action="store_true",
+                    help="the models with the analytic Jacobian (rbs_jac_a); --callgrind counts it too")
     args = ap.parse_args()
     cc = compiler()
     if cc is None:
@@ -108,7 +128,7 @@ def main() -> None:
         for case in cases(p):
             if case.name not in ("flat", "slope30", "step"):
                 continue
-            model = build_model3d(p, parse_terrain25d(case.terrain))
+            model = build_model3d(p, parse_terrain25d(case.terrain), analytic_jacobian=args.analytic_jacobian)
             assert model.native is not None
             volts, steer = _volts(p, case)
             u = inputs3d(volts, steer)
@@ -138,9 +158,11 @@ def main() -> None:
                                  text=True).stdout
             ns = len(run.x)
             rhs = _inclusive(rep, "run_rhs")
-            sec = _inclusive(rep, "terrain_sec")
+            sec = _inclusive(rep, "terrain_sec")  # with the Jacobian's queries too, when it runs
+            jac = _inclusive(rep, "rbs_jac_a")
             print(f"  {case.name:<8} {ns} states: rbs_rhs {rhs / ns:,.0f} instructions per call"
-                  + (f", of which the section contact {sec / ns:,.0f} (six wheels)" if sec else ""))
+                  + (f", of which the section contact {sec / ns:,.0f} (six wheels)" if sec and not jac else "")
+                  + (f"; rbs_jac_a {jac / ns:,.0f} ({jac / max(rhs, 1):.1f} right-hand sides)" if jac else ""))
 
 
 if __name__ == "__main__":

@@ -474,6 +474,7 @@ def derivative_assignments(ordered: list[Assign], states: list[str], wrt: Sequen
             continue
         for t in a.targets:
             deps[t] = dep
+        have: dict[str, set[str]] = {}
         if a.call is not None:  # an external: its partials by forward differences, then the chain rule
             args = a.call[1]
             out.append(Assign(tuple(f"_p_{t}__{m}" for t in a.targets for m in range(len(args))), "",
@@ -489,6 +490,9 @@ def derivative_assignments(ordered: list[Assign], states: list[str], wrt: Sequen
                     terms = [f"_p_{t}__{m} * ({d})" for m, d in enumerate(d_args) if d is not None]
                     if terms:
                         out.append(Assign((f"d_{t}__{s}",), " + ".join(terms), f"d/d{s} {a.origin}"))
+                        have.setdefault(t, set()).add(s)
+            for t in a.targets:  # only the derivatives written (a zero one is not referred to)
+                deps[t] = have.get(t, set())
             continue
         tree = ast.parse(a.expr, mode="eval").body
         for s in sorted(dep, key=order.__getitem__):
@@ -505,6 +509,8 @@ def derivative_assignments(ordered: list[Assign], states: list[str], wrt: Sequen
                 entries.append((i, j))
             else:
                 out.append(Assign((f"d_{target}__{s}",), d, f"d/d{s} {a.origin}"))
+                have.setdefault(target, set()).add(s)
+        deps[target] = have.get(target, set())  # a derivative that is zero (not written) is not referred to
     return out, entries
 
 

@@ -187,8 +187,8 @@ def jacobian_c(ordered: list[Assign], states: list[str], inputs: list[str], para
                 lines.append(f"        {fn}(T, nT, {', '.join(moved)}, _o);")
                 lines += [f"        _p_{o}__{m} = (_o[{k}] - {o}) / _h;" for k, o in mine]
             lines.append("    }")
-        elif a.call is not None:
-            lines += _c_call(a, "    ", "const double ", need)
+        elif a.call is not None:  # the outputs G holds are read from it (above), the others from the call
+            lines += _c_call(a, "    ", "const double ", need - in_g if id(a) in geo_ids else need)
         else:
             lines.append(f"    const double {target} = {a.expr};")
     used_names = set(_NAME_C.findall("\n".join(line.split("/*")[0] for line in lines)))

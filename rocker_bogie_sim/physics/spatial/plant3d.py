@@ -624,17 +624,22 @@ def stiff_rates3d(params: Rover3DParams, slots: tuple[str, ...] = ("",)) -> dict
     return stiff
 
 
-def build_model3d(params: Rover3DParams, terrain: Terrain25D, native: bool = True) -> SpatialModel:
+def build_model3d(params: Rover3DParams, terrain: Terrain25D, native: bool = True,
+                  analytic_jacobian: bool = False) -> SpatialModel:
     """Assemble the graph, assign causality (SCAP) and generate the equations (Python, and C if ``native``).
     On a terrain with vertical faces each wheel has two contact slots on the terrain's section
-    (:mod:`.section25d`); on smooth terrain one, the lowest rim point under the normal."""
+    (:mod:`.section25d`); on smooth terrain one, the lowest rim point under the normal.
+    ``analytic_jacobian``: the C also holds the Jacobian from the equations' derivatives (``rbs_jac_a``,
+    the terrain queries by forward differences of the query alone), which the integrators then take
+    instead of finite differences of the right-hand side. Off by default: its source is 4 MB on terrain
+    with faces (minutes of compiling) and it did not pay in the measured runs (docs/spatial.md)."""
     faces = has_edges(terrain)
     slots = FACE_SLOTS if faces else SMOOTH_SLOTS
     if faces:
         check_section(terrain, SECTION_WINDOW_RADII * params.planar.wheel_radius_m)
-    key = (pickle.dumps(params), slots)
+    key = (pickle.dumps(params), slots, analytic_jacobian)
     if key not in _STRUCTURE3D:
-        _STRUCTURE3D[key] = _structure3d(params, slots, terrain)
+        _STRUCTURE3D[key] = _structure3d(params, slots, terrain, analytic_jacobian)
     shared, source = _STRUCTURE3D[key]
     externals = {"terrain_sec": section_contact_function(terrain)} if faces else \
         {"terrain_hn": terrain_hn_function(terrain)}
@@ -643,12 +648,13 @@ def build_model3d(params: Rover3DParams, terrain: Terrain25D, native: bool = Tru
     return SpatialModel(params=params, terrain=terrain, compiled=compiled, native=lib)
 
 
-_STRUCTURE3D: dict[tuple[bytes, tuple[str, ...]], tuple[CompiledModel, str]] = {}
+_STRUCTURE3D: dict[tuple[bytes, tuple[str, ...], bool], tuple[CompiledModel, str]] = {}
 """The generated equations and C source per parameter set and contact slots, once per process (the
 terrain reaches them as an external function and, in C, as a data array)."""
 
 
-def _structure3d(params: Rover3DParams, slots: tuple[str, ...], terrain: Terrain25D) -> tuple[CompiledModel, str]:
+def _structure3d(params: Rover3DParams, slots: tuple[str, ...], terrain: Terrain25D,
+                 analytic_jacobian: bool = False) -> tuple[CompiledModel, str]:
     faces = len(slots) > 1
     g = build_graph3d(params, slots)
     probes: dict[str, str] = {}
@@ -678,5 +684,6 @@ def _structure3d(params: Rover3DParams, slots: tuple[str, ...], terrain: Terrain
                      stiff_rates=stiff_rates3d(params, slots), externals=externals)
     compiled = generate(g, spec)
     source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters,
-                      section_contact_c() if faces else terrain_hn_c())
+                      section_contact_c() if faces else terrain_hn_c(),
+                      analytic_jacobian=analytic_jacobian)
     return compiled, source
