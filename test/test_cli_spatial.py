@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from rocker_bogie_sim.cli.spatial import columns
+from rocker_bogie_sim.physics.spatial.run3d import RUN_MAX_STEP_S, RUN_RTOL
 
 from .test_cli_sim import run
 
@@ -26,6 +27,7 @@ def test_spatial_turn_writes_every_output(tmp_path: Path):
     data = {k: np.array([float(r[i]) for r in rows[1:]]) for i, k in enumerate(rows[0])}
     summary = json.loads((out / "summary.json").read_text())
     assert summary["model"] == "spatial" and summary["error"] is None
+    assert summary["rtol"] == RUN_RTOL and summary["max_step_s"] == RUN_MAX_STEP_S  # the whole runs' setting
     # Every wheel carries its share of the weight; the rover turns left at about the commanded rate.
     total = sum(data[f"N_{w}"][-1] for w in ("AL", "AR", "BL", "BR", "CL", "CR"))
     assert math.isclose(total, 17.5 * 9.81, rel_tol=1e-3)
@@ -78,9 +80,10 @@ def test_spatial_gif(tmp_path: Path):
 
 def test_spatial_runs_a_planar_scenario_by_name(tmp_path: Path):
     out = tmp_path / "step"
-    p = run("simulate", "step", "--model", "spatial", "--duration", "0.5", "--out", str(out))
+    p = run("simulate", "step", "--model", "spatial", "--duration", "0.5", "--rtol", "1e-6", "--out", str(out))
     assert p.returncode == 0, p.stderr
     summary = json.loads((out / "summary.json").read_text())
+    assert summary["rtol"] == 1e-6  # --rtol overrides the whole runs' tolerance
     assert summary["scenario"] == "step" and summary["terrain"] == "step:height=0.1,start=0.962"
     assert summary["voltage_v"] == 9.5 and summary["control"] == "open" and summary["error"] is None
 

@@ -3,8 +3,10 @@
 The offline C integrator (Rosenbrock-W, :func:`..physics.spatial.run3d.run_spatial`) on flat ground,
 the scenarios ``slope30`` and ``step`` (their terrain, duration and voltage, the terrain extruded
 across y) and a turn over a rough field with a rock; then the fixed-step stepper at 1 kHz in C (the
-real-time plant's loop) on flat ground and on the slope. Models built and start states settled
-before the clock starts. ``scripts/bench_spatial.py`` calls :func:`run_bench3d`.
+real-time plant's loop) on flat ground and on the slope. The offline runs at the setting ``simulate
+--model spatial`` uses (:data:`..physics.spatial.run3d.RUN_RTOL`, ``RUN_MAX_STEP_S``; ``--rtol`` and
+``--max-step`` override), printed in the first line. Models built and start states settled before the
+clock starts. ``scripts/bench_spatial.py`` calls :func:`run_bench3d`.
 """
 
 from __future__ import annotations
@@ -22,7 +24,15 @@ from ..physics.scenario import load_scenario
 from ..physics.simulate import Stepper
 from ..physics.spatial.params3d import Rover3DParams, load_params3d
 from ..physics.spatial.plant3d import build_model3d
-from ..physics.spatial.run3d import MAX_JAC_AGE, inputs3d, run_spatial, start_state3d
+from ..physics.spatial.run3d import (
+    MAX_JAC_AGE,
+    RUN_MAX_STEP_S,
+    RUN_RTOL,
+    inputs3d,
+    run_spatial,
+    start_state3d,
+    state_atol3d,
+)
 from ..physics.spatial.steering import corner_steering
 from ..physics.spatial.terrain25d import parse_terrain25d
 
@@ -60,12 +70,15 @@ def _volts(params: Rover3DParams, case: Case) -> tuple[np.ndarray, dict[str, flo
     return volts, cmd.steer_rad
 
 
-def run_bench3d(repeat: int = 1, stepper_seconds: float = 5.0, max_step_s: float = 0.02,
-                method: str = "ros34pw2", out: Callable[[str], None] = print) -> dict[str, float]:
-    """Print (through ``out``) and return the real-time factors: per case, and ``stepper <terrain>``."""
+def run_bench3d(repeat: int = 1, stepper_seconds: float = 5.0, max_step_s: float = RUN_MAX_STEP_S,
+                method: str = "ros34pw2", out: Callable[[str], None] = print, rtol: float = RUN_RTOL
+                ) -> dict[str, float]:
+    """Print (through ``out``) and return the real-time factors: per case, and ``stepper <terrain>``.
+    The defaults are the whole runs' setting (``simulate --model spatial``)."""
     p = load_params3d()
     ratios: dict[str, float] = {}
-    out(f"spatial plant, offline C {method.upper()} (rtol 1e-6, atol 1e-9, momenta 1e-7, max step "
+    atol = state_atol3d(["x", "p_I_x"], rtol)
+    out(f"spatial plant, offline C {method.upper()} (rtol {rtol:g}, atol {atol[0]:g}, momenta {atol[1]:g}, max step "
         f"{1e3 * max_step_s:g} ms" + (f", a Jacobian for up to {MAX_JAC_AGE} steps" if method == "ros34pw2" else "")
         + f"), best of {repeat}; real-time factor = simulated s / wall s; models built and start states "
         "settled beforehand:")
@@ -79,7 +92,7 @@ def run_bench3d(repeat: int = 1, stepper_seconds: float = 5.0, max_step_s: float
         for _ in range(repeat):
             t0 = time.perf_counter()
             run = run_spatial(model, inputs3d(volts, steer), case.duration_s, x0, max_step_s=max_step_s,
-                              method=method)
+                              method=method, rtol=rtol)
             best = min(best, time.perf_counter() - t0)
         sim = float(run.t[-1])
         ratios[case.name] = sim / best
@@ -109,5 +122,5 @@ def run_bench3d(repeat: int = 1, stepper_seconds: float = 5.0, max_step_s: float
 
 def cmd_bench_spatial(args: argparse.Namespace) -> int:
     run_bench3d(repeat=args.repeat, stepper_seconds=args.stepper_seconds, max_step_s=args.max_step,
-                method=args.method3d)
+                method=args.method3d, rtol=args.rtol)
     return 0

@@ -35,6 +35,8 @@ from ..physics.simulate import (
     run_offline,
     start_state,
 )
+from ..physics.spatial.run3d import RUN_MAX_STEP_S as RUN_MAX_STEP_S3D
+from ..physics.spatial.run3d import RUN_RTOL as RUN_RTOL3D
 from ..physics.spatial.run3d import SPATIAL_METHODS
 from ..physics.terrain import parse_terrain
 
@@ -53,9 +55,10 @@ def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None
     sim.add_argument("--method", choices=METHODS, default=None,
                      help=f"offline integrator (default: {DEFAULT_METHOD} in C, lsoda without a C compiler; "
                           "lsoda is scipy's solve_ivp, the reference)")
-    sim.add_argument("--rtol", type=finite, default=RUN_RTOL, metavar="R",
+    sim.add_argument("--rtol", type=finite, default=None, metavar="R",
                      help=f"the integrator's relative tolerance, its absolute ones scaled with it "
-                          f"(default {RUN_RTOL:g}; 1e-6 for the reference accuracy, docs/benchmarks.md)")
+                          f"(default {RUN_RTOL:g}, spatial {RUN_RTOL3D:g}; 1e-6 for the reference accuracy, "
+                          "docs/benchmarks.md, docs/spatial.md)")
     sim.add_argument("--bag", action="store_true",
                      help="also write DIR/bag: the plant's topics from this run, as the recorder writes them")
     sim.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="storage of --bag (mcap)")
@@ -92,10 +95,11 @@ def add_commands(sub: Any, finite: Any, config: argparse.ArgumentParser) -> None
                         description="Real-time factor (simulated s per wall s, measured in this run) of the "
                                     "offline simulation of each scenario and of the fixed-step stepper at 1 kHz.")
     be.add_argument("--stepper-seconds", type=finite, default=5.0, metavar="S", help="stepper run length (s)")
-    be.add_argument("--max-step", type=finite, default=RUN_MAX_STEP_S, metavar="S",
-                    help=f"longest integrator step (s; default {RUN_MAX_STEP_S}, as the simulate command)")
-    be.add_argument("--rtol", type=finite, default=RUN_RTOL, metavar="R",
-                    help=f"relative tolerance (default {RUN_RTOL:g}, as the simulate command)")
+    be.add_argument("--max-step", type=finite, default=None, metavar="S",
+                    help=f"longest integrator step (s; default {RUN_MAX_STEP_S}, spatial {RUN_MAX_STEP_S3D}, as the "
+                         "simulate command)")
+    be.add_argument("--rtol", type=finite, default=None, metavar="R",
+                    help=f"relative tolerance (default {RUN_RTOL:g}, spatial {RUN_RTOL3D:g}, as the simulate command)")
     be.add_argument("--repeat", type=int, default=3, metavar="N",
                     help="runs of the C integrator per scenario; the best is reported (default 3)")
     be.add_argument("--model", choices=("planar", "spatial"), default="planar",
@@ -147,7 +151,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.model == "spatial":
         from .spatial import cmd_simulate_spatial
 
+        if args.rtol is None:
+            args.rtol = RUN_RTOL3D
         return cmd_simulate_spatial(args)
+    if args.rtol is None:
+        args.rtol = RUN_RTOL
     if args.steer is not None or args.yaw_rate is not None or args.config3d:
         raise RockerBogieError("--steer, --yaw-rate and --config3d need --model spatial")
     from tqdm import tqdm
@@ -308,7 +316,12 @@ def cmd_graph(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     if args.model == "spatial":
         from .bench3d import cmd_bench_spatial
+
+        args.rtol = RUN_RTOL3D if args.rtol is None else args.rtol
+        args.max_step = RUN_MAX_STEP_S3D if args.max_step is None else args.max_step
         return cmd_bench_spatial(args)
+    args.rtol = RUN_RTOL if args.rtol is None else args.rtol
+    args.max_step = RUN_MAX_STEP_S if args.max_step is None else args.max_step
     params = load_params(args.config)
     flat_model = build_model(params, parse_terrain("flat"))
     methods = [DEFAULT_METHOD, "lsoda"] if flat_model.native is not None else ["lsoda"]

@@ -18,7 +18,17 @@ from .plant3d import SpatialModel
 from .settle3d import settle3d
 
 ATOL = 1e-9
+"""Absolute tolerance of the displacements (m, rad), the quaternion and the inductor fluxes (Wb) at rtol
+:data:`ATOL_RTOL`; scaled with rtol, as the planar runs' (:func:`..simulate.state_atol`)."""
 MOMENTUM_ATOL = 1e-7
+"""Absolute tolerance of the mechanical momenta (N s, N m s) at rtol :data:`ATOL_RTOL`, scaled with rtol."""
+ATOL_RTOL = 1e-6
+RUN_RTOL = 1e-4
+"""The whole runs' relative tolerance (``simulate --model spatial``, the spatial sweeps, ``bench --model
+spatial``): measured against RODAS4 at rtol 1e-9 by ``scripts/bench_accuracy3d.py`` (docs/spatial.md).
+The physics tests keep :func:`run_spatial`'s default, 1e-6."""
+RUN_MAX_STEP_S = 0.05
+"""The whole runs' longest step (s); :func:`run_spatial`'s default is 0.02."""
 CHUNK_S = 0.25
 MAX_PENETRATION_M = 0.05
 CALL_BUDGET_PER_S = 2_000_000
@@ -67,6 +77,14 @@ def start_state3d(model: SpatialModel, x_rear_m: float, y_rear_m: float = 0.0, y
     for c in CORNERS:
         x[model.index(f"sigma_{c}")] = s.joints.steer_of(c)
     return x
+
+
+def state_atol3d(states: list[str], rtol: float) -> np.ndarray:
+    """Per-state absolute tolerance: :data:`MOMENTUM_ATOL` for the mechanical momenta, :data:`ATOL` for the
+    rest, both scaled by rtol / :data:`ATOL_RTOL`."""
+    scale = rtol / ATOL_RTOL
+    return np.array([scale * (MOMENTUM_ATOL if s.startswith("p_I_") and not s.startswith("p_I_L") else ATOL)
+                     for s in states])
 
 
 @dataclass
@@ -134,7 +152,7 @@ def run_spatial(model: SpatialModel, u: np.ndarray, duration_s: float, x0: np.nd
         pen = np.array([c.probes.index(f"pen_{w}") for w in WHEELS3D], dtype=np.int32)
         native.rbs_indices = (cols, np.ascontiguousarray(pat), geo, pen)
     cols, pat, geo, pen = native.rbs_indices
-    atol = np.array([MOMENTUM_ATOL if s.startswith("p_I_") and not s.startswith("p_I_L") else ATOL for s in c.states])
+    atol = state_atol3d(c.states, rtol)
     io = np.zeros(3)
     stats = np.zeros(8, dtype=np.int64)  # rbs_row: [7] momentum-only Jacobians
     x = np.array(x0, dtype=float)
