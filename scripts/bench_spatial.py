@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this source tree
 import argparse
 
 from rocker_bogie_sim.cli.bench3d import run_bench3d
-from rocker_bogie_sim.physics.spatial.run3d import SPATIAL_METHODS
+from rocker_bogie_sim.physics.spatial.run3d import RUN_RTOL, SPATIAL_METHODS
 
 
 def main() -> None:
@@ -24,8 +24,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--stepper-seconds", type=float, default=5.0)
     ap.add_argument("--integrator", choices=SPATIAL_METHODS, default=SPATIAL_METHODS[0])
+    ap.add_argument("--rtol", type=float, default=RUN_RTOL, help=f"default {RUN_RTOL:g}, as simulate --model spatial")
     args = ap.parse_args()
-    run_bench3d(repeat=args.repeat, stepper_seconds=args.stepper_seconds, method=args.integrator)
+    run_bench3d(repeat=args.repeat, stepper_seconds=args.stepper_seconds, method=args.integrator, rtol=args.rtol)
 
 
 if __name__ == "__main__":
