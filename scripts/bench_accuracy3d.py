@@ -3,8 +3,8 @@
     python scripts/bench_accuracy3d.py [--kinds step,slope,turn] [--repeat 1]
 
 For every run of a small grid per kind, each configuration of the C integrator (method, rtol, absolute
-tolerances fixed or scaled with rtol, longest step) against a reference, RODAS4 at rtol 1e-9 (absolute
-tolerances 1e-9 and 1e-7 for the momenta):
+tolerances fixed or scaled with rtol, longest step, chunk: each C call, with a new Jacobian) against a
+reference, RODAS4 at rtol 1e-9 (absolute tolerances 1e-9 and 1e-7 for the momenta, chunks of 0.25 s):
 
 - step: the sweep's spatial runs (``model: spatial``, open loop, the terrain extruded across y) over 3
   frictions x 4 step heights, each until the rear wheel should have crossed;
@@ -39,7 +39,7 @@ import numpy as np
 FLAGS = ("crossed", "stalled")
 RELATIVE = ("distance_m", "energy_per_m_j", "peak_current_a", "min_normal_force_n", "peak_normal_force_n")
 ABSOLUTE = ("stall_time_s", "final_x_m", "final_y_m", "final_yaw_rad")
-REF = ("rodas4", 1e-9, 0.02, False)
+REF = ("rodas4", 1e-9, 0.02, False, 0.25)
 
 
 def _base(kind: str) -> tuple[Any, list[dict[str, float]]]:
@@ -63,8 +63,9 @@ def _base(kind: str) -> tuple[Any, list[dict[str, float]]]:
 class Patch:
     """run_spatial with the configuration's integrator settings; records the last run and sums the counts."""
 
-    def __init__(self, method: str, rtol: float, max_step_s: float, scaled: bool, repeat: int) -> None:
+    def __init__(self, method: str, rtol: float, max_step_s: float, scaled: bool, chunk_s: float, repeat: int) -> None:
         self.method, self.rtol, self.max_step_s, self.scaled, self.repeat = method, rtol, max_step_s, scaled, repeat
+        self.chunk_s = chunk_s
         self.counts = np.zeros(4, dtype=np.int64)
         self.wall = 0.0
         self.last: Any = None
@@ -80,7 +81,7 @@ class Patch:
             r3.ATOL_RTOL = 1e-6
 
         def patched(*a: Any, **k: Any) -> Any:
-            k.update(method=self.method, rtol=self.rtol, max_step_s=self.max_step_s)
+            k.update(method=self.method, rtol=self.rtol, max_step_s=self.max_step_s, chunk_s=self.chunk_s)
             best = math.inf
             for _ in range(self.repeat):
                 t0 = time.perf_counter()
@@ -137,7 +138,7 @@ def _turn_row(models: dict[int, Any], yaw_rate: float, seed: int) -> dict[str, A
     return row
 
 
-def run_kind(kind: str, cfg: tuple[str, float, float, bool], repeat: int, cache: dict[str, Any]
+def run_kind(kind: str, cfg: tuple[str, float, float, bool, float], repeat: int, cache: dict[str, Any]
              ) -> tuple[list[dict[str, Any]], np.ndarray, float]:
     from rocker_bogie_sim.sweep.run import run_point
 
@@ -181,7 +182,7 @@ def differences(rows: list[dict[str, Any]], ref: list[dict[str, Any]]) -> tuple[
 
 
 def main(argv: list[str] | None = None) -> int:
-    from rocker_bogie_sim.physics.spatial.run3d import RUN_MAX_STEP_S, RUN_RTOL
+    from rocker_bogie_sim.physics.spatial.run3d import CHUNK_S, RUN_CHUNK_S, RUN_MAX_STEP_S, RUN_RTOL
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--kinds", default="step,slope,turn", help="grids to run: step, slope, turn (comma-separated)")
@@ -189,11 +190,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--configs", default="all", help="'all', or 'run': only today's reference accuracy and the "
                                                       "whole runs' setting")
     args = ap.parse_args(argv)
-    # (method, rtol, longest step, absolute tolerances scaled with rtol)
-    configs = [("ros34pw2", 1e-6, 0.02, True), ("ros34pw2", 1e-4, 0.02, False), ("ros34pw2", 1e-4, 0.02, True),
-               ("ros34pw2", 1e-4, 0.05, True), ("ros34pw2", 3e-5, 0.05, True), ("rodas4", 1e-4, 0.05, True)]
+    # (method, rtol, longest step, absolute tolerances scaled with rtol, chunk)
+    run = ("ros34pw2", RUN_RTOL, RUN_MAX_STEP_S, True, RUN_CHUNK_S)
+    configs = [("ros34pw2", 1e-6, 0.02, True, CHUNK_S), ("ros34pw2", 1e-4, 0.02, False, CHUNK_S),
+               ("ros34pw2", 1e-4, 0.02, True, CHUNK_S), ("ros34pw2", 1e-4, 0.05, True, CHUNK_S), run,
+               ("ros34pw2", 3e-5, 0.05, True, RUN_CHUNK_S), ("rodas4", 1e-4, 0.05, True, RUN_CHUNK_S)]
     if args.configs == "run":
-        configs = [("ros34pw2", 1e-6, 0.02, True), ("ros34pw2", RUN_RTOL, RUN_MAX_STEP_S, True)]
+        configs = [("ros34pw2", 1e-6, 0.02, True, CHUNK_S), run]
     print(f"load average at the start: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; whole runs' setting: "
           f"rtol {RUN_RTOL:g}, max step {RUN_MAX_STEP_S * 1e3:g} ms", flush=True)
     cache: dict[str, Any] = {}
@@ -203,12 +206,13 @@ def main(argv: list[str] | None = None) -> int:
               f"({sum(bool(r['crossed']) for r in ref)} crossed, {sum(bool(r['stalled']) for r in ref)} stalled, "
               f"{sum(bool(r['error']) for r in ref)} failed)", flush=True)
         for cfg in configs:
-            method, rtol, h_max, scaled = cfg
+            method, rtol, h_max, scaled, chunk = cfg
             rows, c, wall = run_kind(kind, cfg, args.repeat, cache)
             flags, diff = differences(rows, ref)
             n = len(rows)
             tol = "scaled" if scaled else "fixed "
-            print(f"  {method:<8} rtol {rtol:.0e}, atol {tol}, max step {h_max * 1e3:g} ms: "
+            print(f"  {method:<8} rtol {rtol:.0e}, atol {tol}, max step {h_max * 1e3:g} ms, chunk {chunk:g} s"
+                  + (" (whole runs)" if cfg == run else "") + ": "
                   f"{c[0] / n:6.0f} steps, {c[1] / n:5.0f} rejected, {c[2] / n:7.0f} rhs calls, {c[3] / n:5.0f} "
                   f"Jacobians, {wall / n * 1e3:7.1f} ms in run_spatial | runs differing in a flag: {flags}; largest "
                   "difference: " + ", ".join(f"{k} {v:.1e}" for k, v in diff.items()), flush=True)

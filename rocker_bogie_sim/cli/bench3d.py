@@ -26,6 +26,7 @@ from ..physics.spatial.params3d import Rover3DParams, load_params3d
 from ..physics.spatial.plant3d import build_model3d
 from ..physics.spatial.run3d import (
     MAX_JAC_AGE,
+    RUN_CHUNK_S,
     RUN_MAX_STEP_S,
     RUN_RTOL,
     inputs3d,
@@ -79,7 +80,8 @@ def run_bench3d(repeat: int = 1, stepper_seconds: float = 5.0, max_step_s: float
     ratios: dict[str, float] = {}
     atol = state_atol3d(["x", "p_I_x"], rtol)
     out(f"spatial plant, offline C {method.upper()} (rtol {rtol:g}, atol {atol[0]:g}, momenta {atol[1]:g}, max step "
-        f"{1e3 * max_step_s:g} ms" + (f", a Jacobian for up to {MAX_JAC_AGE} steps" if method == "ros34pw2" else "")
+        f"{1e3 * max_step_s:g} ms, chunks of {RUN_CHUNK_S:g} s"
+        + (f", a Jacobian for up to {MAX_JAC_AGE} steps" if method == "ros34pw2" else "")
         + f"), best of {repeat}; real-time factor = simulated s / wall s; models built and start states "
         "settled beforehand:")
     for case in cases(p):
@@ -92,7 +94,7 @@ def run_bench3d(repeat: int = 1, stepper_seconds: float = 5.0, max_step_s: float
         for _ in range(repeat):
             t0 = time.perf_counter()
             run = run_spatial(model, inputs3d(volts, steer), case.duration_s, x0, max_step_s=max_step_s,
-                              method=method, rtol=rtol)
+                              method=method, rtol=rtol, chunk_s=RUN_CHUNK_S)
             best = min(best, time.perf_counter() - t0)
         sim = float(run.t[-1])
         ratios[case.name] = sim / best

@@ -27,7 +27,15 @@ from ..physics.scenario import load_scenario
 from ..physics.spatial.kinematics3d import WHEELS3D, link_pitch, planar_rotation, quaternion_matrix
 from ..physics.spatial.params3d import CORNERS, SIDE_SIGN, SIDES, Rover3DParams, load_params3d
 from ..physics.spatial.plant3d import build_graph3d, build_model3d
-from ..physics.spatial.run3d import RUN_MAX_STEP_S, RUN_RTOL, SpatialRun, inputs3d, run_spatial, start_state3d
+from ..physics.spatial.run3d import (
+    RUN_CHUNK_S,
+    RUN_MAX_STEP_S,
+    RUN_RTOL,
+    SpatialRun,
+    inputs3d,
+    run_spatial,
+    start_state3d,
+)
 from ..physics.spatial.steering import corner_steering, radius_for_steer, wheel_name
 from ..physics.spatial.terrain25d import Terrain25D, parse_terrain25d
 
@@ -176,7 +184,7 @@ def cmd_simulate_spatial(args: argparse.Namespace) -> int:
         inputs = inputs3d(volts, steer)
         # The whole run's tolerance (RUN_RTOL, or --rtol), measured by scripts/bench_accuracy3d.py.
         rtol = getattr(args, "rtol", None) or RUN_RTOL
-        run = run_spatial(model, inputs, duration, x0, rtol=rtol, max_step_s=RUN_MAX_STEP_S)
+        run = run_spatial(model, inputs, duration, x0, rtol=rtol, max_step_s=RUN_MAX_STEP_S, chunk_s=RUN_CHUNK_S)
         info = {**info, "control": "open", "rtol": rtol, "max_step_s": RUN_MAX_STEP_S}
     wall = time.perf_counter() - wall
     traj = trajectory(run, params)

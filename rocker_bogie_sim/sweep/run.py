@@ -171,7 +171,7 @@ def _run_spatial(base: Base, point: Mapping[str, float]) -> dict[str, Any]:
     from ..physics.simulate import stall_time
     from ..physics.spatial.kinematics3d import WHEELS3D
     from ..physics.spatial.params3d import load_params3d, validate3d
-    from ..physics.spatial.run3d import RUN_MAX_STEP_S, RUN_RTOL, inputs3d, run_spatial, start_state3d
+    from ..physics.spatial.run3d import RUN_CHUNK_S, RUN_MAX_STEP_S, RUN_RTOL, inputs3d, run_spatial, start_state3d
 
     params, terrain, goal, voltage, duration = scenario(base, point)
     # The 3D rover's own fields (body, links, steering, track) are config/rover3d.yaml's; its planar half
@@ -200,7 +200,7 @@ def _run_spatial(base: Base, point: Mapping[str, float]) -> dict[str, Any]:
                                          base.voltage_limit_v)
     else:
         run = run_spatial(model, inputs3d(voltage), duration, x0, sample_hz=base.sample_hz, rtol=RUN_RTOL,
-                          max_step_s=RUN_MAX_STEP_S)
+                          max_step_s=RUN_MAX_STEP_S, chunk_s=RUN_CHUNK_S)
         volts = np.full((len(run.t), len(wheels)), float(voltage))
     current = np.array([run.state(f"p_I_L{w}") / params.motor.inductance_h for w in wheels]).T
     slip = np.array([np.hypot(run.probe(f"slip_l_{w}"), run.probe(f"slip_t_{w}")) for w in wheels]).T

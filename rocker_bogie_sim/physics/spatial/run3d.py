@@ -29,6 +29,11 @@ spatial``): measured against RODAS4 at rtol 1e-9 by ``scripts/bench_accuracy3d.p
 The physics tests keep :func:`run_spatial`'s default, 1e-6."""
 RUN_MAX_STEP_S = 0.05
 """The whole runs' longest step (s); :func:`run_spatial`'s default is 0.02."""
+RUN_CHUNK_S = 1.0
+"""The whole runs' chunk (s; :func:`run_spatial`'s default is :data:`CHUNK_S`): every chunk starts with a
+new Jacobian (``rbs_run``), and at rtol 1e-4 the 40 chunks of a 10 s run at 0.25 s cost about a tenth
+of its calls (``step`` 11,567 calls at 0.25 s, 10,765 at 1 s; ``slope30`` 7,030 and 6,102; longer chunks
+gain no more)."""
 CHUNK_S = 0.25
 MAX_PENETRATION_M = 0.05
 CALL_BUDGET_PER_S = 2_000_000
@@ -126,9 +131,12 @@ def inputs3d(voltage_v: float | np.ndarray, steer_rad: dict[str, float] | None =
 
 def run_spatial(model: SpatialModel, u: np.ndarray, duration_s: float, x0: np.ndarray, sample_hz: float = 200.0,
                 rtol: float = 1e-6, max_step_s: float = 0.02, method: str = "ros34pw2",
-                max_jac_age: int = MAX_JAC_AGE) -> SpatialRun:
+                max_jac_age: int = MAX_JAC_AGE, chunk_s: float = CHUNK_S) -> SpatialRun:
     """Integrate with constant inputs ``u`` (:func:`inputs3d`) from ``x0`` with the C integrator
-    (``method``: one of :data:`SPATIAL_METHODS`; ``max_jac_age`` is the W-method's)."""
+    (``method``: one of :data:`SPATIAL_METHODS`; ``max_jac_age`` is the W-method's), in chunks of
+    ``chunk_s`` (each C call one chunk, with its call budget and a new Jacobian). The defaults are the
+    physics tests' reference accuracy; the whole runs pass :data:`RUN_RTOL`, :data:`RUN_MAX_STEP_S`
+    and :data:`RUN_CHUNK_S`."""
     native = model.native
     if native is None:
         raise RockerBogieError("the spatial plant's offline runs need the C engine (no C compiler works)")
@@ -156,7 +164,7 @@ def run_spatial(model: SpatialModel, u: np.ndarray, duration_s: float, x0: np.nd
     io = np.zeros(3)
     stats = np.zeros(8, dtype=np.int64)  # rbs_row: [7] momentum-only Jacobians
     x = np.array(x0, dtype=float)
-    per_chunk = max(1, round(CHUNK_S * sample_hz))
+    per_chunk = max(1, round(chunk_s * sample_hz))
     k, error = 0, ""
     while k < n_samp and not error:
         k1 = min(n_samp, k + per_chunk)
