@@ -10,6 +10,7 @@ echo "== offline integrator =="; .venv/bin/rocker-bogie bench --repeat 5
 echo "== statics =="; "$PY" scripts/bench_statics.py
 echo "== 2.5D terrain query =="; "$PY" scripts/bench_terrain25d.py
 echo "== spatial plant =="; "$PY" scripts/bench_spatial.py; "$PY" scripts/bench_rhs3d.py
+echo "== spatial whole runs' accuracy =="; "$PY" scripts/bench_accuracy3d.py --configs run
 echo "== whole runs and sweeps =="; "$PY" scripts/bench_sweep.py
 echo "== plant node, ${S} s =="; scripts/netns.sh "$PY" scripts/bench_plant.py --seconds "$S"
 echo "== recorder, ${S} s =="; scripts/netns.sh "$PY" scripts/bench_recorder.py --duration-s "$S"

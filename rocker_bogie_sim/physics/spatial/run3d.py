@@ -23,6 +23,7 @@ ATOL = 1e-9
 MOMENTUM_ATOL = 1e-7
 """Absolute tolerance of the mechanical momenta (N s, N m s) at rtol :data:`ATOL_RTOL`, scaled with rtol."""
 ATOL_RTOL = 1e-6
+"""The rtol at which :data:`ATOL` and :data:`MOMENTUM_ATOL` hold (:func:`state_atol3d` scales them)."""
 RUN_RTOL = 1e-4
 """The whole runs' relative tolerance (``simulate --model spatial``, the spatial sweeps, ``bench --model
 spatial``): measured against RODAS4 at rtol 1e-9 by ``scripts/bench_accuracy3d.py`` (docs/spatial.md).
