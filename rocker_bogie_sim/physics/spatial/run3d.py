@@ -18,7 +18,23 @@ from .plant3d import SpatialModel
 from .settle3d import settle3d
 
 ATOL = 1e-9
+"""Absolute tolerance of the displacements (m, rad), the quaternion and the inductor fluxes (Wb) at rtol
+:data:`ATOL_RTOL`; scaled with rtol, as the planar runs' (:func:`..simulate.state_atol`)."""
 MOMENTUM_ATOL = 1e-7
+"""Absolute tolerance of the mechanical momenta (N s, N m s) at rtol :data:`ATOL_RTOL`, scaled with rtol."""
+ATOL_RTOL = 1e-6
+"""The rtol at which :data:`ATOL` and :data:`MOMENTUM_ATOL` hold (:func:`state_atol3d` scales them)."""
+RUN_RTOL = 1e-4
+"""The whole runs' relative tolerance (``simulate --model spatial``, the spatial sweeps, ``bench --model
+spatial``): measured against RODAS4 at rtol 1e-9 by ``scripts/bench_accuracy3d.py`` (docs/spatial.md).
+The physics tests keep :func:`run_spatial`'s default, 1e-6."""
+RUN_MAX_STEP_S = 0.05
+"""The whole runs' longest step (s); :func:`run_spatial`'s default is 0.02."""
+RUN_CHUNK_S = 1.0
+"""The whole runs' chunk (s; :func:`run_spatial`'s default is :data:`CHUNK_S`): every chunk starts with a
+new Jacobian (``rbs_run``), and at rtol 1e-4 the 40 chunks of a 10 s run at 0.25 s cost about a tenth
+of its calls (``step`` 11,567 calls at 0.25 s, 10,765 at 1 s; ``slope30`` 7,030 and 6,102; longer chunks
+gain no more)."""
 CHUNK_S = 0.25
 MAX_PENETRATION_M = 0.05
 CALL_BUDGET_PER_S = 2_000_000
@@ -69,6 +85,14 @@ def start_state3d(model: SpatialModel, x_rear_m: float, y_rear_m: float = 0.0, y
     return x
 
 
+def state_atol3d(states: list[str], rtol: float) -> np.ndarray:
+    """Per-state absolute tolerance: :data:`MOMENTUM_ATOL` for the mechanical momenta, :data:`ATOL` for the
+    rest, both scaled by rtol / :data:`ATOL_RTOL`."""
+    scale = rtol / ATOL_RTOL
+    return np.array([scale * (MOMENTUM_ATOL if s.startswith("p_I_") and not s.startswith("p_I_L") else ATOL)
+                     for s in states])
+
+
 @dataclass
 class SpatialRun:
     t: np.ndarray
@@ -108,9 +132,12 @@ def inputs3d(voltage_v: float | np.ndarray, steer_rad: dict[str, float] | None =
 
 def run_spatial(model: SpatialModel, u: np.ndarray, duration_s: float, x0: np.ndarray, sample_hz: float = 200.0,
                 rtol: float = 1e-6, max_step_s: float = 0.02, method: str = "ros34pw2",
-                max_jac_age: int = MAX_JAC_AGE) -> SpatialRun:
+                max_jac_age: int = MAX_JAC_AGE, chunk_s: float = CHUNK_S) -> SpatialRun:
     """Integrate with constant inputs ``u`` (:func:`inputs3d`) from ``x0`` with the C integrator
-    (``method``: one of :data:`SPATIAL_METHODS`; ``max_jac_age`` is the W-method's)."""
+    (``method``: one of :data:`SPATIAL_METHODS`; ``max_jac_age`` is the W-method's), in chunks of
+    ``chunk_s`` (each C call one chunk, with its call budget and a new Jacobian). The defaults are the
+    physics tests' reference accuracy; the whole runs pass :data:`RUN_RTOL`, :data:`RUN_MAX_STEP_S`
+    and :data:`RUN_CHUNK_S`."""
     native = model.native
     if native is None:
         raise RockerBogieError("the spatial plant's offline runs need the C engine (no C compiler works)")
@@ -134,11 +161,11 @@ def run_spatial(model: SpatialModel, u: np.ndarray, duration_s: float, x0: np.nd
         pen = np.array([c.probes.index(f"pen_{w}") for w in WHEELS3D], dtype=np.int32)
         native.rbs_indices = (cols, np.ascontiguousarray(pat), geo, pen)
     cols, pat, geo, pen = native.rbs_indices
-    atol = np.array([MOMENTUM_ATOL if s.startswith("p_I_") and not s.startswith("p_I_L") else ATOL for s in c.states])
+    atol = state_atol3d(c.states, rtol)
     io = np.zeros(3)
     stats = np.zeros(8, dtype=np.int64)  # rbs_row: [7] momentum-only Jacobians
     x = np.array(x0, dtype=float)
-    per_chunk = max(1, round(CHUNK_S * sample_hz))
+    per_chunk = max(1, round(chunk_s * sample_hz))
     k, error = 0, ""
     while k < n_samp and not error:
         k1 = min(n_samp, k + per_chunk)
