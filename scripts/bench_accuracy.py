@@ -83,11 +83,16 @@ def run_grid(base: Any, pts: list[dict[str, float]], method: str, rtol: float, m
     return rows, counts, wall
 
 
-def differences(rows: list[dict[str, Any]], ref: list[dict[str, Any]]) -> tuple[int, dict[str, float]]:
-    flags = sum(any(a[k] != b[k] for k in FLAGS) or bool(a["error"]) != bool(b["error"])
+def differences(rows: list[dict[str, Any]], ref: list[dict[str, Any]], flag_names: tuple[str, ...] = FLAGS,
+                relative: tuple[str, ...] = RELATIVE,
+                absolute: tuple[str, ...] = ("stall_time_s",)) -> tuple[int, dict[str, float]]:
+    """How many rows differ from the reference's in a flag or in having an error, and the largest difference
+    of each metric: relative for ``relative``, absolute for ``absolute`` (NaN in both: no difference; in one:
+    inf). ``bench_accuracy3d.py`` uses it too, with the spatial rows' names."""
+    flags = sum(any(a[k] != b[k] for k in flag_names) or bool(a["error"]) != bool(b["error"])
                 for a, b in zip(rows, ref, strict=True))
     out: dict[str, float] = {}
-    for k in (*RELATIVE, "stall_time_s"):
+    for k in (*relative, *absolute):
         d = [0.0]
         for a, b in zip(rows, ref, strict=True):
             x, y = float(a[k]), float(b[k])
@@ -96,7 +101,7 @@ def differences(rows: list[dict[str, Any]], ref: list[dict[str, Any]]) -> tuple[
             if math.isnan(x) != math.isnan(y):
                 d.append(math.inf)
             else:
-                d.append(abs(x - y) if k == "stall_time_s" else abs(x - y) / max(abs(y), 1e-9))
+                d.append(abs(x - y) if k in absolute else abs(x - y) / max(abs(y), 1e-9))
         out[k] = max(d)
     return flags, out
 

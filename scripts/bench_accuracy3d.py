@@ -27,6 +27,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this source tree, not an installed copy
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import argparse
 import math
@@ -34,6 +35,7 @@ import os
 import time
 from typing import Any
 
+import bench_accuracy
 import numpy as np
 
 FLAGS = ("crossed", "stalled")
@@ -164,21 +166,8 @@ def run_kind(kind: str, cfg: tuple[str, float, float, bool, float], repeat: int,
 
 
 def differences(rows: list[dict[str, Any]], ref: list[dict[str, Any]]) -> tuple[int, dict[str, float]]:
-    flags = sum(any(a[k] != b[k] for k in FLAGS) or bool(a["error"]) != bool(b["error"])
-                for a, b in zip(rows, ref, strict=True))
-    out: dict[str, float] = {}
-    for k in (*RELATIVE, *ABSOLUTE):
-        d = [0.0]
-        for a, b in zip(rows, ref, strict=True):
-            x, y = float(a[k]), float(b[k])
-            if math.isnan(x) and math.isnan(y):
-                continue
-            if math.isnan(x) != math.isnan(y):
-                d.append(math.inf)
-            else:
-                d.append(abs(x - y) if k in ABSOLUTE else abs(x - y) / max(abs(y), 1e-9))
-        out[k] = max(d)
-    return flags, out
+    """The planar benchmark's comparison (``bench_accuracy.differences``) with the spatial rows' names."""
+    return bench_accuracy.differences(rows, ref, FLAGS, RELATIVE, ABSOLUTE)
 
 
 def main(argv: list[str] | None = None) -> int:
