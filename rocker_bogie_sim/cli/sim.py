@@ -147,15 +147,22 @@ def write_outputs(out: Path, traj: dict[str, np.ndarray], summary: dict[str, Any
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
 
 
+def _whole_run_defaults(args: argparse.Namespace) -> None:
+    """``--rtol`` (and ``--max-step``, where the command has it) left unset take the model's whole-run
+    settings: the planar and the spatial runs have their own."""
+    spatial = args.model == "spatial"
+    if args.rtol is None:
+        args.rtol = RUN_RTOL3D if spatial else RUN_RTOL
+    if getattr(args, "max_step", 0.0) is None:
+        args.max_step = RUN_MAX_STEP_S3D if spatial else RUN_MAX_STEP_S
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
+    _whole_run_defaults(args)
     if args.model == "spatial":
         from .spatial import cmd_simulate_spatial
 
-        if args.rtol is None:
-            args.rtol = RUN_RTOL3D
         return cmd_simulate_spatial(args)
-    if args.rtol is None:
-        args.rtol = RUN_RTOL
     if args.steer is not None or args.yaw_rate is not None or args.config3d:
         raise RockerBogieError("--steer, --yaw-rate and --config3d need --model spatial")
     from tqdm import tqdm
@@ -314,14 +321,11 @@ def cmd_graph(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    _whole_run_defaults(args)
     if args.model == "spatial":
         from .bench3d import cmd_bench_spatial
 
-        args.rtol = RUN_RTOL3D if args.rtol is None else args.rtol
-        args.max_step = RUN_MAX_STEP_S3D if args.max_step is None else args.max_step
         return cmd_bench_spatial(args)
-    args.rtol = RUN_RTOL if args.rtol is None else args.rtol
-    args.max_step = RUN_MAX_STEP_S if args.max_step is None else args.max_step
     params = load_params(args.config)
     flat_model = build_model(params, parse_terrain("flat"))
     methods = [DEFAULT_METHOD, "lsoda"] if flat_model.native is not None else ["lsoda"]
