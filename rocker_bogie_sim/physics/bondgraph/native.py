@@ -131,16 +131,20 @@ def generated_c(ordered: list[Assign], states: list[str], inputs: list[str], par
 
 
 def c_source(ordered: list[Assign], states: list[str], inputs: list[str], params: dict[str, float],
-             helpers: str, analytic_jacobian: bool = False) -> str:
+             helpers: str, analytic_jacobian: bool = False, sparse_lu: bool = False) -> str:
     """The C source of a model, one translation unit: ``c/rbs.h``, the ``helpers`` (C functions the
     equations call: the rover's terrain contact), the generated part (:func:`generated_c`), then
     the fixed-step loop and the Rosenbrock integrators (``c/rbs_steps.c``, ``c/rbs_ros.c``, ``c/rbs_row.c``).
     ``analytic_jacobian``: the generated part also holds ``rbs_jac_a`` (:func:`jacobian_c`), and the
-    integrators take the Jacobian from it instead of finite differences."""
+    integrators take the Jacobian from it instead of finite differences. ``sparse_lu``: it also holds
+    ``rbs_lu_s`` and ``rbs_lusolve_s`` (:func:`sparse_lu_c`), the stage matrix's LU in straight-line code
+    over its structure, which the integrators try before the dense LU."""
     fixed = [_INCLUDE_RBS.sub("", fixed_c(name)) for name in _FIXED_C]
     generated = generated_c(ordered, states, inputs, params)
     if analytic_jacobian:
         generated += jacobian_c(ordered, states, inputs, params)
+    if sparse_lu:
+        generated += sparse_lu_c(ordered, states)
     return "\n".join([fixed_c("rbs.h"), helpers, generated, *fixed])
 
 
@@ -219,6 +223,112 @@ def integrator_rows(pat: np.ndarray) -> tuple[list[int], list[tuple[int, int]]]:
     elim = [(i, only[i]) for i in range(n) if only[i] >= 0 and only[only[i]] < 0]
     gone = {d for d, _ in elim}
     return [i for i in range(n) if i not in gone], elim
+
+
+SPARSE_LU_PIVOT_TOL = 0.1
+"""``rbs_lu_s`` takes a diagonal pivot when it is at least this fraction of the largest entry below it in its
+column (threshold pivoting; each step grows the entries by at most 1 / tol); else the integrator factors
+the matrix again with the dense LU and its partial pivoting (``c/rbs_ros.c``)."""
+
+
+def stage_structure(pat: np.ndarray, last: Sequence[int] = ()) -> tuple[np.ndarray, list[int]]:
+    """The structure of the stage matrix W the integrators factor (the kept rows of :func:`integrator_rows`:
+    g I - J_RR - J_RD J_DR / g, in kept positions), and an elimination order of its positions that keeps
+    the fill small (greedy minimum degree, ties to the lowest position); the states ``last`` (indices into
+    the states) after all the others."""
+    keep, elim = integrator_rows(pat)
+    pos = {k: a for a, k in enumerate(keep)}
+    m = len(keep)
+    w = np.zeros((m, m), dtype=bool)
+    for a, i in enumerate(keep):
+        for b, j in enumerate(keep):
+            w[a, b] = bool(pat[i][j]) or a == b
+    for d, j in elim:
+        for a, i in enumerate(keep):
+            if pat[i][d]:
+                w[a, pos[j]] = True
+    g = w.copy()
+    left = list(range(m))
+    late = {pos[k] for k in last if k in pos}
+    order: list[int] = []
+    while left:
+        v = min(left, key=lambda i: (i in late, int(g[i, left].sum() + g[left, i].sum()), i))
+        order.append(v)
+        left.remove(v)
+        rows = [i for i in left if g[i, v]]
+        cols = [j for j in left if g[v, j]]
+        for i in rows:
+            g[i, cols] = True
+    return w, order
+
+
+def sparse_lu_c(ordered: list[Assign], states: list[str]) -> str:
+    """``rbs_lu_s(a, dinv)``: the LU of the stage matrix (column-major, ``a[col * RBS_NK + row]``, as
+    ``rbs_factor`` builds it) without row exchanges, in the order of :func:`stage_structure`, as
+    straight-line code over the entries its structure and fill can hold; -1 when a pivot fails the
+    threshold :data:`SPARSE_LU_PIVOT_TOL` (or is not finite), a is then spoilt. ``rbs_lusolve_s(a, dinv, b)``
+    solves with it in place. ``RBS_LU_S`` tells the integrators they are there."""
+    _, pat = jacobian_structure(ordered, states)
+    # The displacements last: their columns hold the stiffnesses, large against the diagonal.
+    w, order = stage_structure(pat, [k for k, name in enumerate(states) if not name.startswith("p_")])
+    m = len(w)
+    f = w.copy()
+    later: set[int] = set(order)
+    lu = ["#define RBS_LU_S 1", "static int rbs_lu_s(double* a, double* dinv) {", "    double big, inv, akj;"]
+    fwd, back = [], []
+    for v in order:
+        later.discard(v)
+        rows = [i for i in order if i in later and f[i, v]]
+        cols = [j for j in order if j in later and f[v, j]]
+        diag = f"a[{v * m + v}]"
+        lu.append("    big = 0.0;" + "".join(f" big = fmax(big, fabs(a[{v * m + i}]));" for i in rows))
+        lu.append(f"    if (!(fabs({diag}) >= {SPARSE_LU_PIVOT_TOL!r} * big) || !isfinite({diag}) || {diag} == 0.0) "
+                  "return -1;")
+        lu.append(f"    inv = 1.0 / {diag}; dinv[{v}] = inv;")
+        lu += [f"    a[{v * m + i}] *= inv;" for i in rows]
+        for j in cols:
+            upd = " ".join(f"a[{j * m + i}] -= a[{v * m + i}] * akj;" for i in rows)
+            if upd:
+                lu.append(f"    akj = a[{j * m + v}]; {upd}")
+            for i in rows:
+                f[i, j] = True
+        if rows:
+            fwd.append(f"    bj = b[{v}];" + "".join(f" b[{i}] -= a[{v * m + i}] * bj;" for i in rows))
+    done: list[int] = []
+    for v in order:  # U's column v: the rows eliminated before v
+        above = [i for i in done if f[i, v]]
+        back.append((v, above))
+        done.append(v)
+    lu += ["    return 0;", "}"]
+    sol = ["static void rbs_lusolve_s(const double* a, const double* dinv, double* b) {", "    double bj;", *fwd]
+    for v, above in reversed(back):
+        sol.append(f"    bj = b[{v}] * dinv[{v}]; b[{v}] = bj;" + "".join(f" b[{i}] -= a[{v * m + i}] * bj;"
+                                                                       for i in above))
+    sol.append("}")
+    # The stage matrix, column-major, from J (row-major n x n) over its structure; the fill's entries zero.
+    keep, elim = integrator_rows(pat)
+    n, kpos = len(states), {k: a for a, k in enumerate(keep)}
+    st = ["static void rbs_stage_s(const double* J, double g, double* a) {", "    double c;",
+          f"    memset(a, 0, sizeof(double) * {m * m});"]
+    for b, j in enumerate(keep):
+        for a, i in enumerate(keep):
+            if pat[i][j] or a == b:
+                st.append(f"    a[{b * m + a}] = " + (f"-J[{i * n + j}]" if pat[i][j] else "0.0")
+                          + (" + g;" if a == b else ";"))
+    red = ["static void rbs_reduce_s(const double* J, const double* rd, const double* r, double* rr) {"]
+    terms: dict[int, list[str]] = {a: [] for a in range(m)}
+    for e, (d, j) in enumerate(elim):
+        rows = [a for a, i in enumerate(keep) if pat[i][d]]
+        if rows:
+            st.append(f"    c = J[{d * n + j}] / g;")
+            st.append("    if (c != 0.0) {" + "".join(f" a[{kpos[j] * m + a}] -= J[{keep[a] * n + d}] * c;"
+                                                for a in rows) + " }")
+        for a in rows:
+            terms[a].append(f" + J[{keep[a] * n + d}] * rd[{e}]")
+    st.append("}")
+    red += [f"    rr[{a}] = r[{i}]{''.join(terms[a])};" for a, i in enumerate(keep)]
+    red.append("}")
+    return "\n".join(lu + sol + st + red) + "\n"
 
 
 def _reduction_source(ordered: list[Assign], states: list[str]) -> str:

@@ -636,7 +636,8 @@ def build_model3d(params: Rover3DParams, terrain: Terrain25D, native: bool = Tru
     ``analytic_jacobian``: the C also holds the Jacobian from the equations' derivatives (``rbs_jac_a``,
     the terrain queries by forward differences of the query alone), which the integrators then take
     instead of finite differences of the right-hand side. Off by default: its source is 4 MB on terrain
-    with faces (minutes of compiling) and it did not pay in the measured runs (docs/spatial.md)."""
+    with faces (minutes of compiling) and it did not pay in the measured runs (docs/spatial.md). The C always
+    holds the stage matrix's sparse LU (``native.sparse_lu_c``: no fill in the rover's elimination order)."""
     faces = has_edges(terrain)
     slots = FACE_SLOTS if faces else SMOOTH_SLOTS
     if faces:
@@ -689,5 +690,5 @@ def _structure3d(params: Rover3DParams, slots: tuple[str, ...], terrain: Terrain
     compiled = generate(g, spec)
     source = c_source(compiled.equations, compiled.states, compiled.inputs, compiled.parameters,
                       section_contact_c() if faces else terrain_hn_c(),
-                      analytic_jacobian=analytic_jacobian)
+                      analytic_jacobian=analytic_jacobian, sparse_lu=True)
     return compiled, source

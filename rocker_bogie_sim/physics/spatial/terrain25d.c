@@ -102,7 +102,7 @@ static void terrain25d(const double* T, double x, double y, double* o) {
     }
 }
 
-static void terrain25d_normal(const double* T, double x, double y, double* o) {
+static inline void terrain25d_normal(const double* T, double x, double y, double* o) {
     double g[3];
     terrain25d(T, x, y, g);
     double inv = 1.0 / sqrt(1.0 + g[1] * g[1] + g[2] * g[2]);

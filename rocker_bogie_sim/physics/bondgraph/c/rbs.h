@@ -40,6 +40,9 @@ void rbs_jac_a(double t, const double* x, const double* u, const double* G, doub
 void rbs_steps(int n, double dt, double* t, double* x, const double* u, double* dx, double* pr,
                const double* P, const double* T, int nT, const int* lam, int n_p, const int* dk, const int* dp,
                const double* dm, int n_d, const int* rk, int n_r);
+/* The integrators' stage system (g I - J) k = r solved in place (rbs_ros.c): 1 by the sparse LU, 0 the dense
+ * one, -1 singular; dense != 0: the dense LU only (tests compare the two). */
+int rbs_stage_solve(const double* J, double g, double* r, int dense);
 /* The adaptive Rosenbrock integrator (rbs_ros.c). */
 int rbs_ros(int method, double* io, double* x, double t_end, const double* u_tab, const double* u_t, int n_ut,
             const double* ts, int n_s, double* xs, double* pr, double rtol, const double* atol, double h_max,

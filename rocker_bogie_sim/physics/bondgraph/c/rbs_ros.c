@@ -126,7 +126,7 @@ static void rbs_lusolve(const double* a, const int* piv, const double* dinv, dou
  * J[d][j(d)] (j(d) kept, no diagonal), as x_G' = p_x / m, gives K_d = (r_d + J[d][j] K_j) / g, and the
  * kept rows RBS_KP solve (g I - J_RR - J_RD J_DR / g) K_R = r_R + J_RD r_D / g. The split (RBS_KP,
  * RBS_ED, RBS_EJ, RBS_POS) comes from the equations' structure, fixed at code generation. */
-static int rbs_factor(const double* J, double g, double* Gr, int* piv, double* dinv) {
+static void rbs_stage(const double* J, double g, double* Gr) {
     const int m = RBS_NK;
     for (int a = 0; a < m; ++a) {
         const double* Ja = J + RBS_KP[a] * RBS_N;
@@ -139,6 +139,21 @@ static int rbs_factor(const double* J, double g, double* Gr, int* piv, double* d
         if (c == 0.0) continue;
         for (int a = 0; a < m; ++a) Gr[a * m + b] -= J[RBS_KP[a] * RBS_N + d] * c;
     }
+}
+/* Where the model has the sparse LU (RBS_LU_S, native.sparse_lu_c: straight-line code over the stage
+ * matrix's structure and fill, column-major, no row exchanges, in a fill-reducing order), it is tried first
+ * (unless dense); piv[0] = -1 marks it. A pivot below its threshold sends the matrix to the dense LU. */
+static int rbs_factor(const double* J, double g, double* Gr, int* piv, double* dinv, int dense) {
+    const int m = RBS_NK;
+#ifdef RBS_LU_S
+    if (!dense) {
+        rbs_stage_s(J, g, Gr);
+        if (rbs_lu_s(Gr, dinv) == 0) { piv[0] = -1; return 0; }
+    }
+#else
+    (void)dense;
+#endif
+    rbs_stage(J, g, Gr);
     if (rbs_lu(Gr, m, piv) != 0) return -1;
     for (int a = 0; a < m; ++a) dinv[a] = 1.0 / Gr[a * m + a];
     return 0;
@@ -148,12 +163,20 @@ static void rbs_solve(const double* J, double g, const double* Gr, const int* pi
     const double ginv = 1.0 / g;
     double rr[RBS_N], rd[RBS_N];
     for (int e = 0; e < RBS_NE; ++e) rd[e] = r[RBS_ED[e]] * ginv;
+#ifdef RBS_LU_S
+    if (piv[0] < 0) rbs_reduce_s(J, rd, r, rr);
+    else
+#endif
     for (int a = 0; a < m; ++a) {
         const double* Ja = J + RBS_KP[a] * RBS_N;
         double v = r[RBS_KP[a]];
         for (int e = 0; e < RBS_NE; ++e) v += Ja[RBS_ED[e]] * rd[e];
         rr[a] = v;
     }
+#ifdef RBS_LU_S
+    if (piv[0] < 0) rbs_lusolve_s(Gr, dinv, rr);
+    else
+#endif
     rbs_lusolve(Gr, piv, dinv, rr);
     for (int e = 0; e < RBS_NE; ++e) {
         int d = RBS_ED[e], j = RBS_EJ[e];
@@ -198,6 +221,15 @@ static void rbs_jac(rbs_ctx* c, double t, const double* x, const double* f0, con
         }
         q += cnt + 1;
     }
+}
+/* The stage system (g I - J) k = r (J row-major RBS_N x RBS_N), solved in place as the integrators solve it:
+ * 1 when the sparse LU served, 0 the dense one, -1 a singular matrix; dense != 0: the dense LU only. */
+int rbs_stage_solve(const double* J, double g, double* r, int dense) {
+    double Gr[RBS_NK * RBS_NK], dinv[RBS_NK];
+    int piv[RBS_NK];
+    if (rbs_factor(J, g, Gr, piv, dinv, dense) != 0) return -1;
+    rbs_solve(J, g, Gr, piv, dinv, r);
+    return piv[0] < 0;
 }
 static void rbs_hermite(double t0, double h, const double* y0, const double* f0, const double* y1,
                         const double* f1, double t, double* y) {
@@ -273,7 +305,7 @@ static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, doubl
         double g = 1.0 / (h * tab->ga[0]);
         if (h != h_lu) {
             nlu++;
-            if (rbs_factor(J, g, G, piv, dinv) != 0) { h *= 0.25; reject_last = 1; rej++; h_lu = -1.0; continue; }
+            if (rbs_factor(J, g, G, piv, dinv, 0) != 0) { h *= 0.25; reject_last = 1; rej++; h_lu = -1.0; continue; }
             h_lu = h;
         }
         if (non_auto) {  /* f_t by a forward difference in t */
