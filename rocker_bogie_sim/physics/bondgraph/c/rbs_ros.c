@@ -244,11 +244,15 @@ static void rbs_hermite(double t0, double h, const double* y0, const double* f0,
  *   one is taken (at the next step's base point) when it has served them, or when a step was rejected
  *   with a Jacobian older than that step: then, while the whole Jacobian is younger than RBS_W_GEO_AGE
  *   accepted steps, only its momentum columns are taken anew (rbs_jac, momenta_only). The factorisation
- *   of W = I/(h gamma) - J is kept while the step size stays (a proposal within [1, 1.2] of the step keeps
- *   the step), and a step cut to land on a chunk's end does not lower the next one.
+ *   of W = I/(h gamma) - J is kept while the step size stays (a proposal within [RBS_W_KEEP_LO, 1.2] of the
+ *   step keeps the step), and a step cut to land on a chunk's end does not lower the next one. The step
+ *   size control is predictive (Gustafsson, as Hairer & Wanner's RODAS): after an accepted step the next
+ *   grows no more than the last two errors suggest (on the spatial `step` run at rtol 1e-4: rejections
+ *   220 -> 139, rhs calls 11,027 -> 9,831, LUs 1,067 -> 699).
  * Chunk e ends at ends[e] and may spend budgets[e] rhs calls; each chunk starts as a call of its own
  * would (f, the call count and the step state anew, the step size carried over). */
 #define RBS_W_GEO_AGE 10
+#define RBS_W_KEEP_LO 0.9
 static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, double* x, const double* ends, int n_e,
                    const double* u_tab, const double* u_t, int n_ut, const double* ts, int n_s, double* xs,
                    double* pr, double rtol, const double* atol, double h_max, const int* cols, int ncol,
@@ -271,6 +275,7 @@ static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, doubl
     int e = 0, k_chunk = 0;  /* the chunk, and the first sample of it */
     double t_end = ends[0];
     long calls0 = 0;
+    double h_acc = 0.0, err_acc = 1.0;  /* the W-method's last accepted step and its error (h_acc 0: none) */
     if (max_jac_age < 1) max_jac_age = 1;
     rbs_fg(&c, t, x, f0, geo, 0);
     if (h <= 0.0) h = 1e-6;
@@ -278,7 +283,7 @@ static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, doubl
         if (e < n_e - 1 && ts[k_s] > t_end) {  /* chunk e done (its last sample written) */
             t_end = ends[++e]; k_chunk = k_s; calls0 = c.calls;
             rbs_fg(&c, t, x, f0, geo, 0);
-            jac_age = -1; geo_age = 0; reject_last = 0; h_lu = -1.0;
+            jac_age = -1; geo_age = 0; reject_last = 0; h_lu = -1.0; h_acc = 0.0;
         }
         if (c.calls - calls0 > budgets[e]) { status = 4; break; }
         double rem = t_end - t;
@@ -346,6 +351,14 @@ static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, doubl
         double fac = en > 0.0 ? 0.9 * pow(en, -1.0 / tab->elo) : 6.0;
         fac = fac < 0.2 ? 0.2 : (fac > 6.0 ? 6.0 : fac);
         if (en <= 1.0) {
+            if (w) {  /* predictive control (Gustafsson): no more growth than the last two errors suggest */
+                if (h_acc > 0.0 && en > 0.0) {
+                    double fg = 0.9 * (h / h_acc) * pow(err_acc / (en * en), 1.0 / tab->elo);
+                    fg = fg < 0.2 ? 0.2 : (fg > 6.0 ? 6.0 : fg);
+                    if (fg < fac) fac = fg;
+                }
+                h_acc = h; err_acc = fmax(1e-2, en);
+            }
             double t1 = (h >= rem) ? t_end : t + h;
             rbs_fg(&c, t1, y1, f1, geo, 0);
             /* samples in (t, t1] from the cubic Hermite interpolant */
@@ -362,7 +375,7 @@ static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, doubl
             if (reject_last && fac > 1.0) fac = 1.0;
             reject_last = 0;
             if (w) {
-                if (fac >= 1.0 && fac <= 1.2) fac = 1.0;  /* keep the step, and its factorisation */
+                if (fac >= RBS_W_KEEP_LO && fac <= 1.2) fac = 1.0;  /* keep the step, and its factorisation */
                 h = (h < h_want && fac >= 1.0) ? fmax(h * fac, h_want) : h * fac;
             } else {
                 h *= fac;

@@ -14,7 +14,8 @@
  *     the current geometry) change with the pose, slowly. A momentum column reuses the geometry
  *     (rbs_rhs_g): the 19 groups of the spatial rover's 25 momenta cost about 40 % of the whole Jacobian.
  * The factorisation of W = I/(h gamma) - J is kept while the step size stays (a proposal within
- * [1, 1.2] of the step keeps the step). A step cut to land on t_end does not lower the next one.
+ * [0.9, 1.2] of the step keeps the step; rbs_ros.c's RBS_W_KEEP_LO), with predictive step size control.
+ * A step cut to land on t_end does not lower the next one.
  * rbs_ros_chunks with method 2 runs the same through several chunks in one call. */
 #include "rbs.h"
 
