@@ -126,7 +126,7 @@ static void rbs_lusolve(const double* a, const int* piv, const double* dinv, dou
  * J[d][j(d)] (j(d) kept, no diagonal), as x_G' = p_x / m, gives K_d = (r_d + J[d][j] K_j) / g, and the
  * kept rows RBS_KP solve (g I - J_RR - J_RD J_DR / g) K_R = r_R + J_RD r_D / g. The split (RBS_KP,
  * RBS_ED, RBS_EJ, RBS_POS) comes from the equations' structure, fixed at code generation. */
-static int rbs_factor(const double* J, double g, double* Gr, int* piv, double* dinv) {
+static void rbs_stage(const double* J, double g, double* Gr) {
     const int m = RBS_NK;
     for (int a = 0; a < m; ++a) {
         const double* Ja = J + RBS_KP[a] * RBS_N;
@@ -139,6 +139,21 @@ static int rbs_factor(const double* J, double g, double* Gr, int* piv, double* d
         if (c == 0.0) continue;
         for (int a = 0; a < m; ++a) Gr[a * m + b] -= J[RBS_KP[a] * RBS_N + d] * c;
     }
+}
+/* Where the model has the sparse LU (RBS_LU_S, native.sparse_lu_c: straight-line code over the stage
+ * matrix's structure and fill, column-major, no row exchanges, in a fill-reducing order), it is tried first
+ * (unless dense); piv[0] = -1 marks it. A pivot below its threshold sends the matrix to the dense LU. */
+static int rbs_factor(const double* J, double g, double* Gr, int* piv, double* dinv, int dense) {
+    const int m = RBS_NK;
+#ifdef RBS_LU_S
+    if (!dense) {
+        rbs_stage_s(J, g, Gr);
+        if (rbs_lu_s(Gr, dinv) == 0) { piv[0] = -1; return 0; }
+    }
+#else
+    (void)dense;
+#endif
+    rbs_stage(J, g, Gr);
     if (rbs_lu(Gr, m, piv) != 0) return -1;
     for (int a = 0; a < m; ++a) dinv[a] = 1.0 / Gr[a * m + a];
     return 0;
@@ -148,12 +163,20 @@ static void rbs_solve(const double* J, double g, const double* Gr, const int* pi
     const double ginv = 1.0 / g;
     double rr[RBS_N], rd[RBS_N];
     for (int e = 0; e < RBS_NE; ++e) rd[e] = r[RBS_ED[e]] * ginv;
+#ifdef RBS_LU_S
+    if (piv[0] < 0) rbs_reduce_s(J, rd, r, rr);
+    else
+#endif
     for (int a = 0; a < m; ++a) {
         const double* Ja = J + RBS_KP[a] * RBS_N;
         double v = r[RBS_KP[a]];
         for (int e = 0; e < RBS_NE; ++e) v += Ja[RBS_ED[e]] * rd[e];
         rr[a] = v;
     }
+#ifdef RBS_LU_S
+    if (piv[0] < 0) rbs_lusolve_s(Gr, dinv, rr);
+    else
+#endif
     rbs_lusolve(Gr, piv, dinv, rr);
     for (int e = 0; e < RBS_NE; ++e) {
         int d = RBS_ED[e], j = RBS_EJ[e];
@@ -199,6 +222,15 @@ static void rbs_jac(rbs_ctx* c, double t, const double* x, const double* f0, con
         q += cnt + 1;
     }
 }
+/* The stage system (g I - J) k = r (J row-major RBS_N x RBS_N), solved in place as the integrators solve it:
+ * 1 when the sparse LU served, 0 the dense one, -1 a singular matrix; dense != 0: the dense LU only. */
+int rbs_stage_solve(const double* J, double g, double* r, int dense) {
+    double Gr[RBS_NK * RBS_NK], dinv[RBS_NK];
+    int piv[RBS_NK];
+    if (rbs_factor(J, g, Gr, piv, dinv, dense) != 0) return -1;
+    rbs_solve(J, g, Gr, piv, dinv, r);
+    return piv[0] < 0;
+}
 static void rbs_hermite(double t0, double h, const double* y0, const double* f0, const double* y1,
                         const double* f1, double t, double* y) {
     double th = (t - t0) / h, th2 = th * th, th3 = th2 * th;
@@ -212,11 +244,15 @@ static void rbs_hermite(double t0, double h, const double* y0, const double* f0,
  *   one is taken (at the next step's base point) when it has served them, or when a step was rejected
  *   with a Jacobian older than that step: then, while the whole Jacobian is younger than RBS_W_GEO_AGE
  *   accepted steps, only its momentum columns are taken anew (rbs_jac, momenta_only). The factorisation
- *   of W = I/(h gamma) - J is kept while the step size stays (a proposal within [1, 1.2] of the step keeps
- *   the step), and a step cut to land on a chunk's end does not lower the next one.
+ *   of W = I/(h gamma) - J is kept while the step size stays (a proposal within [RBS_W_KEEP_LO, 1.2] of the
+ *   step keeps the step), and a step cut to land on a chunk's end does not lower the next one. The step
+ *   size control is predictive (Gustafsson, as Hairer & Wanner's RODAS): after an accepted step the next
+ *   grows no more than the last two errors suggest (on the spatial `step` run at rtol 1e-4: rejections
+ *   220 -> 139, rhs calls 11,027 -> 9,831, LUs 1,067 -> 699).
  * Chunk e ends at ends[e] and may spend budgets[e] rhs calls; each chunk starts as a call of its own
  * would (f, the call count and the step state anew, the step size carried over). */
 #define RBS_W_GEO_AGE 10
+#define RBS_W_KEEP_LO 0.9
 static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, double* x, const double* ends, int n_e,
                    const double* u_tab, const double* u_t, int n_ut, const double* ts, int n_s, double* xs,
                    double* pr, double rtol, const double* atol, double h_max, const int* cols, int ncol,
@@ -239,6 +275,7 @@ static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, doubl
     int e = 0, k_chunk = 0;  /* the chunk, and the first sample of it */
     double t_end = ends[0];
     long calls0 = 0;
+    double h_acc = 0.0, err_acc = 1.0;  /* the W-method's last accepted step and its error (h_acc 0: none) */
     if (max_jac_age < 1) max_jac_age = 1;
     rbs_fg(&c, t, x, f0, geo, 0);
     if (h <= 0.0) h = 1e-6;
@@ -246,7 +283,7 @@ static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, doubl
         if (e < n_e - 1 && ts[k_s] > t_end) {  /* chunk e done (its last sample written) */
             t_end = ends[++e]; k_chunk = k_s; calls0 = c.calls;
             rbs_fg(&c, t, x, f0, geo, 0);
-            jac_age = -1; geo_age = 0; reject_last = 0; h_lu = -1.0;
+            jac_age = -1; geo_age = 0; reject_last = 0; h_lu = -1.0; h_acc = 0.0;
         }
         if (c.calls - calls0 > budgets[e]) { status = 4; break; }
         double rem = t_end - t;
@@ -273,7 +310,7 @@ static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, doubl
         double g = 1.0 / (h * tab->ga[0]);
         if (h != h_lu) {
             nlu++;
-            if (rbs_factor(J, g, G, piv, dinv) != 0) { h *= 0.25; reject_last = 1; rej++; h_lu = -1.0; continue; }
+            if (rbs_factor(J, g, G, piv, dinv, 0) != 0) { h *= 0.25; reject_last = 1; rej++; h_lu = -1.0; continue; }
             h_lu = h;
         }
         if (non_auto) {  /* f_t by a forward difference in t */
@@ -314,6 +351,14 @@ static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, doubl
         double fac = en > 0.0 ? 0.9 * pow(en, -1.0 / tab->elo) : 6.0;
         fac = fac < 0.2 ? 0.2 : (fac > 6.0 ? 6.0 : fac);
         if (en <= 1.0) {
+            if (w) {  /* predictive control (Gustafsson): no more growth than the last two errors suggest */
+                if (h_acc > 0.0 && en > 0.0) {
+                    double fg = 0.9 * (h / h_acc) * pow(err_acc / (en * en), 1.0 / tab->elo);
+                    fg = fg < 0.2 ? 0.2 : (fg > 6.0 ? 6.0 : fg);
+                    if (fg < fac) fac = fg;
+                }
+                h_acc = h; err_acc = fmax(1e-2, en);
+            }
             double t1 = (h >= rem) ? t_end : t + h;
             rbs_fg(&c, t1, y1, f1, geo, 0);
             /* samples in (t, t1] from the cubic Hermite interpolant */
@@ -330,7 +375,7 @@ static int rbs_run(const rbs_tab* tab, int w, int max_jac_age, double* io, doubl
             if (reject_last && fac > 1.0) fac = 1.0;
             reject_last = 0;
             if (w) {
-                if (fac >= 1.0 && fac <= 1.2) fac = 1.0;  /* keep the step, and its factorisation */
+                if (fac >= RBS_W_KEEP_LO && fac <= 1.2) fac = 1.0;  /* keep the step, and its factorisation */
                 h = (h < h_want && fac >= 1.0) ? fmax(h * fac, h_want) : h * fac;
             } else {
                 h *= fac;
