@@ -9,7 +9,8 @@ The method (also in docs/spatial.md, "Settling"):
   rear axle's (the pose is shifted so that the rear midpoint is where it was asked).
 * **Contact:** each wheel is a disc of radius r in its (steered) plane; its clearance is the
   smallest height of a rim point above the ground, min over the rim of z - h(x, y) (sampled
-  every 5 degrees, then refined to 1e-10 rad about the lowest sample). It is zero exactly when
+  every 5 degrees, then refined below 1e-11 rad about the lowest sample, the six wheels at once).
+  It is zero exactly when
   the rim touches the ground without entering it, on smooth ground as at a step's edge.
 * **Step 1, every wheel down:** the six clearances are driven to zero together (a bounded
   least-squares root, the bounds being the joint limits: the differential angle within
@@ -28,7 +29,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares, minimize, minimize_scalar
+from scipy.optimize import least_squares, minimize
 
 from ...errors import PoseError
 from .kinematics3d import WHEELS3D, Frames3D, Joints3D, forward_kinematics, matrix_rpy, rpy_matrix
@@ -38,6 +39,8 @@ from .terrain25d import Terrain25D
 CONTACT_TOL_M = 1e-6
 """A wheel whose rim clearance is below this touches the ground (m), as in the planar settle."""
 _RIM_SAMPLES = 72
+_RIM_REFINE = 21
+_RIM_ROUNDS = 11
 _ROOT_TOL_M = 1e-10
 
 
@@ -50,28 +53,47 @@ class RimContact:
     normal: np.ndarray  # the terrain's unit normal under it
 
 
-def rim_contact(terrain: Terrain25D, center: np.ndarray, R_wheel: np.ndarray, radius_m: float) -> RimContact:
-    """The wheel's lowest rim point over the ground (the clearance of the module docstring)."""
-    c = np.asarray(center, dtype=float)
-    u, w = R_wheel[:, 0], R_wheel[:, 2]  # rolling direction and the wheel plane's up
+def rim_contacts(terrain: Terrain25D, centers: np.ndarray, R_wheels: np.ndarray, radius_m: float) -> list[RimContact]:
+    """Each wheel's lowest rim point over the ground (the clearance of the module docstring), the wheels
+    k (centres (k, 3), orientations (k, 3, 3)) in one terrain query per round: the rim sampled every 5
+    degrees, then each wheel's lowest sample refined by :data:`_RIM_ROUNDS` rounds of
+    :data:`_RIM_REFINE` samples over the interval of one spacing either side of the best (each round
+    narrows it tenfold, to below 1e-11 rad)."""
+    c = np.asarray(centers, dtype=float).reshape(-1, 3)
+    R = np.asarray(R_wheels, dtype=float).reshape(-1, 3, 3)
+    u, w = R[:, :, 0], R[:, :, 2]  # rolling direction and the wheel plane's up
 
-    def rim(theta: np.ndarray) -> np.ndarray:
-        return c[None, :] + radius_m * (np.cos(theta)[:, None] * u[None, :] + np.sin(theta)[:, None] * w[None, :])
+    def rim(theta: np.ndarray) -> np.ndarray:  # theta (k, m) -> points (k, m, 3)
+        return c[:, None, :] + radius_m * (np.cos(theta)[..., None] * u[:, None, :]
+                                           + np.sin(theta)[..., None] * w[:, None, :])
 
     def clearance(theta: np.ndarray) -> np.ndarray:
         p = rim(theta)
-        return p[:, 2] - terrain.evaluate(p[:, 0], p[:, 1])[0]
+        return p[..., 2] - terrain.evaluate(p[..., 0].ravel(), p[..., 1].ravel())[0].reshape(theta.shape)
 
-    thetas = np.linspace(-math.pi, math.pi, _RIM_SAMPLES, endpoint=False)
+    rows = np.arange(len(c))
+    thetas = np.broadcast_to(np.linspace(-math.pi, math.pi, _RIM_SAMPLES, endpoint=False), (len(c), _RIM_SAMPLES))
     values = clearance(thetas)
-    k = int(np.argmin(values))
-    step = 2.0 * math.pi / _RIM_SAMPLES
-    res = minimize_scalar(lambda t: float(clearance(np.array([t]))[0]), bounds=(thetas[k] - step, thetas[k] + step),
-                          method="bounded", options={"xatol": 1e-10})
-    theta = float(res.x) if float(res.fun) <= values[k] else float(thetas[k])
-    p = rim(np.array([theta]))[0]
-    n = terrain.normal(p[0], p[1])
-    return RimContact(clearance_m=float(p[2] - terrain.height(p[0], p[1])), point=p, normal=np.asarray(n))
+    k = np.argmin(values, axis=1)
+    best_t, best_v = thetas[rows, k].copy(), values[rows, k].copy()
+    half = 2.0 * math.pi / _RIM_SAMPLES
+    offsets = np.linspace(-1.0, 1.0, _RIM_REFINE)
+    for _ in range(_RIM_ROUNDS):
+        grid = best_t[:, None] + half * offsets[None, :]
+        v = clearance(grid)
+        j = np.argmin(v, axis=1)
+        better = v[rows, j] < best_v
+        best_t = np.where(better, grid[rows, j], best_t)
+        best_v = np.where(better, v[rows, j], best_v)
+        half *= 2.0 / (_RIM_REFINE - 1)
+    points = rim(best_t[:, None])[:, 0, :]
+    return [RimContact(clearance_m=float(p[2] - terrain.height(p[0], p[1])), point=p,
+                       normal=np.asarray(terrain.normal(p[0], p[1]))) for p in points]
+
+
+def rim_contact(terrain: Terrain25D, center: np.ndarray, R_wheel: np.ndarray, radius_m: float) -> RimContact:
+    """One wheel's lowest rim point over the ground (:func:`rim_contacts`)."""
+    return rim_contacts(terrain, np.asarray(center)[None, :], np.asarray(R_wheel)[None, :, :], radius_m)[0]
 
 
 @dataclass(frozen=True)
@@ -117,8 +139,9 @@ class _Settler:
 
     def contacts(self, q: np.ndarray) -> dict[str, RimContact]:
         _, _, _, f = self.pose(q)
-        r = self.p.planar.wheel_radius_m
-        return {w: rim_contact(self.t, f.points[w], f.wheels[w], r) for w in WHEELS3D}
+        found = rim_contacts(self.t, np.array([f.points[w] for w in WHEELS3D]),
+                             np.array([f.wheels[w] for w in WHEELS3D]), self.p.planar.wheel_radius_m)
+        return dict(zip(WHEELS3D, found, strict=True))
 
     def gaps(self, q: np.ndarray) -> np.ndarray:
         c = self.contacts(q)

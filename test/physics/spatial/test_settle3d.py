@@ -23,7 +23,10 @@ W2 = P3.half_track_m
 
 
 @pytest.mark.parametrize(("spec", "x_rear"), [("flat", 0.3), ("slope:angle=20,start=0.3", 0.0),
-                                              ("slope:angle=-15,start=0.2", 0.0), ("slope:angle=30,start=0", 0.5)])
+                                              ("slope:angle=-15,start=0.2", 0.0), ("slope:angle=30,start=0", 0.5),
+                                              # a front wheel on the step's edge, a middle wheel on the ditch's
+                                              ("step:height=0.1,start=0.5", 0.0),
+                                              ("ditch:depth=0.1,start=0.4,width=0.3", 0.0)])
 def test_terrain_uniform_in_y_gives_the_planar_settle_per_side(spec, x_rear):
     s = settle3d(P3, parse_terrain25d(spec), x_rear)
     planar = settle(P3.side_params(), parse_terrain(spec), x_rear)
