@@ -75,22 +75,7 @@ static double rb25_face_lim(const double* T, double cx, double cy, double ux, do
 }
 
 /* The smooth components' (codes 2, 3, 4) height and gradient at (x, y). */
-static void rb25_smooth(const double* T, double x, double y, double* o) {
-    int count = (int)T[0];
-    const double* c = T + 1;
-    o[0] = 0.0; o[1] = 0.0; o[2] = 0.0;
-    for (int k = 0; k < count; ++k) {
-        int code = (int)c[0], len = (int)c[1];
-        const double* p = c + 2;
-        switch (code) {
-            case 2: rb25_rock(p, x, y, o); break;
-            case 3: rb25_rough(p, x, y, o); break;
-            case 4: rb25_heightmap(p, x, y, o); break;
-            default: break;
-        }
-        c = p + len;
-    }
-}
+static void rb25_smooth(const double* T, double x, double y, double* o) { rb25_sum(T, x, y, 0, o); }
 
 #define RB25_SEG 11  /* a segment: a (s, z), (ds, dz), 1 / len^2, unit normal, the plan normals at a and b */
 

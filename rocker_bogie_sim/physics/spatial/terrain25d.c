@@ -83,7 +83,8 @@ static void rb25_heightmap(const double* p, double x, double y, double* o) {
     if (in_y) o[2] += ((1.0 - t) * (z01 - z00) + t * (z11 - z10)) * inv;
 }
 
-static void terrain25d(const double* T, double x, double y, double* o) {
+/* The components' sum at (x, y): all of them (faces 1), or only the smooth ones (codes 2-4, faces 0). */
+static void rb25_sum(const double* T, double x, double y, int faces, double* o) {
     int count = (int)T[0];
     const double* c = T + 1;
     o[0] = 0.0; o[1] = 0.0; o[2] = 0.0;
@@ -91,8 +92,8 @@ static void terrain25d(const double* T, double x, double y, double* o) {
         int code = (int)c[0], len = (int)c[1];
         const double* p = c + 2;
         switch (code) {
-            case 0: rb25_profile(p, x, o); break;
-            case 1: if ((x - p[1]) * p[2] + y * p[3] >= 0.0) o[0] += p[0]; break;
+            case 0: if (faces) rb25_profile(p, x, o); break;
+            case 1: if (faces && (x - p[1]) * p[2] + y * p[3] >= 0.0) o[0] += p[0]; break;
             case 2: rb25_rock(p, x, y, o); break;
             case 3: rb25_rough(p, x, y, o); break;
             case 4: rb25_heightmap(p, x, y, o); break;
@@ -101,6 +102,8 @@ static void terrain25d(const double* T, double x, double y, double* o) {
         c = p + len;
     }
 }
+
+static void terrain25d(const double* T, double x, double y, double* o) { rb25_sum(T, x, y, 1, o); }
 
 static inline void terrain25d_normal(const double* T, double x, double y, double* o) {
     double g[3];
