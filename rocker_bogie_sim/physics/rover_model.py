@@ -55,7 +55,7 @@ from .bondgraph.core import BondGraph
 from .bondgraph.native import EngineChoice, NativeModel, build_native, c_source
 from .motor import reflected_inertia_kg_m2
 from .params import WHEELS, RoverParams
-from .terrain import Terrain, flat
+from .terrain import Terrain, closest_on_segment, flat
 
 SLOTS = ("1", "2")
 """Contact slots per wheel: a wheel in a corner touches two features (floor and wall) at once."""
@@ -112,20 +112,8 @@ def terrain_contact_function(terrain: Terrain) -> Callable[[float, float], tuple
         b: tuple[float, float, tuple[float, ...], bool] = (0.0, 0.0, segs[0], False)
         cand = []
         for seg in segs:
-            ax, ay, dx, dy, inv, snx, sny = seg
-            t = ((px - ax) * dx + (py - ay) * dy) * inv
-            end = t <= 0.0 or t >= 1.0
-            if end:
-                t = 0.0 if t < 0.0 else 1.0
-                qx = ax + t * dx
-                qy = ay + t * dy
-            else:
-                # Foot of the perpendicular from the normal component: a + t d would lose the
-                # last digits for long segments (|a| ~ 1e4 m), a noise that stalls adaptive steps.
-                h = (px - ax) * snx + (py - ay) * sny
-                qx = px - h * snx
-                qy = py - h * sny
-            d2 = (px - qx) * (px - qx) + (py - qy) * (py - qy)
+            qx, qy, d2, where = closest_on_segment(px, py, seg)
+            end = where != 0
             cand.append((d2, qx, qy, seg, end))
             if d2 < best:
                 best, b = d2, (qx, qy, seg, end)

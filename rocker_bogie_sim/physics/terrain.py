@@ -282,6 +282,27 @@ class Terrain:
 
 
 # --------------------------------------------------------------------- factories
+def closest_on_segment(px: float, py: float, seg: tuple[float, ...]) -> tuple[float, float, float, int]:
+    """The closest point (qx, qy) of a contact segment (a, d, 1 / |d|^2, unit normal: its first seven
+    numbers, as ``terrain_contact.c`` packs them) to (px, py), its squared distance, and where it lies:
+    0 inside, 1 at the start vertex, 2 at the end vertex. The same arithmetic as the C contacts'."""
+    ax, ay, dx, dy, inv, snx, sny = seg[:7]
+    t = ((px - ax) * dx + (py - ay) * dy) * inv
+    end = 0
+    if t <= 0.0 or t >= 1.0:
+        t = 0.0 if t < 0.0 else 1.0
+        end = 1 if t == 0.0 else 2
+        qx = ax + t * dx
+        qy = ay + t * dy
+    else:
+        # Foot of the perpendicular from the normal component: a + t d would lose the last digits
+        # for long segments (|a| ~ 1e4 m), a noise that stalls adaptive steps.
+        h = (px - ax) * snx + (py - ay) * sny
+        qx = px - h * snx
+        qy = py - h * sny
+    return qx, qy, (px - qx) * (px - qx) + (py - qy) * (py - qy), end
+
+
 def _check_start(kind: str, start_m: float) -> None:
     if not abs(start_m) <= START_LIMIT_M:
         raise TerrainError(f"{kind} start={start_m:g} m is out of range: use |start| <= {START_LIMIT_M:g}")

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import TerrainError
+from ..terrain import closest_on_segment
 from .native25d import terrain25d_c
 from .terrain25d import Extruded, ObliqueStep, Terrain25D
 
@@ -255,21 +256,6 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
                     return py < z0 + (px - s0) / dx * dz
             return False
 
-        def closest(seg: tuple[float, ...]) -> tuple[float, float, float, int]:
-            ax, ay, dx, dy, inv, snx, sny = seg[:7]
-            t = ((px - ax) * dx + (py - ay) * dy) * inv
-            end = 0  # 0 inside, 1 at the start vertex, 2 at the end vertex
-            if t <= 0.0 or t >= 1.0:
-                t = 0.0 if t < 0.0 else 1.0
-                end = 1 if t == 0.0 else 2
-                qx = ax + t * dx
-                qy = ay + t * dy
-            else:
-                h = (px - ax) * snx + (py - ay) * sny
-                qx = px - h * snx
-                qy = py - h * sny
-            return qx, qy, (px - qx) * (px - qx) + (py - qy) * (py - qy), end
-
         def one(seg: tuple[float, ...], qx: float, qy: float, d2: float, at_end: int) -> tuple[float, float, float]:
             dist = sqrt(d2)
             if dist > 1e-12:
@@ -284,7 +270,7 @@ def section_contact_function(terrain: Terrain25D) -> Callable[..., tuple[float, 
         bq: tuple[float, float, tuple[float, ...], int] = (0.0, 0.0, segs[0], 0)
         cand = []
         for seg in segs:
-            qx, qy, d2, end = closest(seg)
+            qx, qy, d2, end = closest_on_segment(px, py, seg)
             cand.append((qx, qy, d2, end, seg))
             if d2 < best:
                 best, bq = d2, (qx, qy, seg, end)
