@@ -267,14 +267,17 @@ def sparse_lu_c(ordered: list[Assign], states: list[str]) -> str:
     ``rbs_factor`` builds it) without row exchanges, in the order of :func:`stage_structure`, as
     straight-line code over the entries its structure and fill can hold; -1 when a pivot fails the
     threshold :data:`SPARSE_LU_PIVOT_TOL` (or is not finite), a is then spoilt. ``rbs_lusolve_s(a, dinv, b)``
-    solves with it in place. ``RBS_LU_S`` tells the integrators they are there."""
+    solves with it in place; ``rbs_stage_s(J, g, a)`` assembles the matrix from J over the same structure
+    (the fill's entries zeroed) and ``rbs_reduce_s`` the right-hand side of the kept rows (``rbs_solve``'s
+    reduction, over J's structure). ``RBS_LU_S`` tells the integrators they are there."""
     _, pat = jacobian_structure(ordered, states)
     # The displacements last: their columns hold the stiffnesses, large against the diagonal.
     w, order = stage_structure(pat, [k for k, name in enumerate(states) if not name.startswith("p_")])
     m = len(w)
     f = w.copy()
     later: set[int] = set(order)
-    lu = ["#define RBS_LU_S 1", "static int rbs_lu_s(double* a, double* dinv) {", "    double big, inv, akj;"]
+    lu = ["#define RBS_LU_S 1", "static int rbs_lu_s(double* a, double* dinv) {", "    double big, inv, akj = 0.0;",
+          "    (void)akj;"]
     fwd, back = [], []
     for v in order:
         later.discard(v)
@@ -308,7 +311,7 @@ def sparse_lu_c(ordered: list[Assign], states: list[str]) -> str:
     # The stage matrix, column-major, from J (row-major n x n) over its structure; the fill's entries zero.
     keep, elim = integrator_rows(pat)
     n, kpos = len(states), {k: a for a, k in enumerate(keep)}
-    st = ["static void rbs_stage_s(const double* J, double g, double* a) {", "    double c;",
+    st = ["static void rbs_stage_s(const double* J, double g, double* a) {", "    double c = 0.0;", "    (void)c;",
           f"    memset(a, 0, sizeof(double) * {m * m});"]
     for b, j in enumerate(keep):
         for a, i in enumerate(keep):
