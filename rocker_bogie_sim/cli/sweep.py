@@ -80,6 +80,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         outcome = run_sweep(spec, out, workers=workers, scheduler=args.scheduler, limit=args.limit,
                             progress=progress)
+        # Ctrl-C while the parts are merged and the outputs written is the same interruption: the parts
+        # stay, each output is written whole or not at all, and a rerun writes them.
+        from ..sweep.engine import Store
+
+        table = Store(out, spec).merged()
+        import pyarrow.parquet as pq
+
+        _replace(out / "results.parquet", lambda tmp: pq.write_table(table, tmp))
+        info = summary(spec, table, outcome, total)
+        _replace(out / "summary.json", lambda tmp: tmp.write_text(json.dumps(info, indent=2) + "\n"))
+        figures = save_figures(spec, table, out)
     except KeyboardInterrupt:
         bar.close()
         print("sweep interrupted: the finished runs are kept in "
@@ -87,16 +98,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return 130
     finally:
         bar.close()
-    from ..sweep.engine import Store
-
-    store = Store(out, spec)
-    table = store.merged()
-    import pyarrow.parquet as pq
-
-    pq.write_table(table, out / "results.parquet")
-    info = summary(spec, table, outcome, total)
-    (out / "summary.json").write_text(json.dumps(info, indent=2) + "\n")
-    figures = save_figures(spec, table, out)
     rate = info["this_call"]["runs_per_s"]
     print(f"sweep: {info['runs']} of {total} runs in {out}/results.parquet ({outcome.done} now"
           + (f", {rate:.1f} runs/s on {outcome.workers} {outcome.engine} workers" if rate else "")
@@ -104,6 +105,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           f"{info['compilations']} compilations")
     print(f"wrote {out}/summary.json and {len(figures)} figures")
     return 0
+
+
+def _replace(path: Path, write: Any) -> None:
+    """``write(tmp)`` to a temporary file beside ``path``, then renamed over it (whole or not at all)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def cmd_optimize(args: argparse.Namespace) -> int:

@@ -175,7 +175,10 @@ ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 
 
 def test_sigint_then_rerun_gives_the_uninterrupted_table(tmp_path):
-    spec = step_spec(tmp_path, 3.0, 5)  # 20 runs
+    # 100 runs: at 200-350 runs/s the interrupt, sent once the first part is written, lands mid-sweep
+    # (with 20 runs the sweep could end first).
+    n = 100
+    spec = step_spec(tmp_path, 3.0, 25)
     ref = tmp_path / "ref"
     assert main(["sweep", str(spec), "--out", str(ref), "--workers", "1"]) == 0  # uninterrupted, in this process
     out = tmp_path / "out"
@@ -189,14 +192,14 @@ def test_sigint_then_rerun_gives_the_uninterrupted_table(tmp_path):
     assert proc.returncode == 130, err
     assert "rerun the same command to resume" in err
     kept = sum(pq.read_table(p).num_rows for p in (out / "parts").glob("part-*.parquet"))
-    assert 0 < kept < 20
+    assert 0 < kept < n
     p = subprocess.run(_cli("sweep", str(spec), "--out", str(out), "--workers", "2"), env=ENV, cwd=REPO,
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
-    assert f"{20 - kept} now" in p.stdout and f"{kept} done before" in p.stdout
+    assert f"{n - kept} now" in p.stdout and f"{kept} done before" in p.stdout
     # No run twice: the parts hold each index once.
     written = sum(pq.read_table(q).num_rows for q in (out / "parts").glob("part-*.parquet"))
-    assert written == 20
+    assert written == n
     assert same(rows(out / "results.parquet"), rows(ref / "results.parquet"))
 
 
