@@ -10,8 +10,8 @@ The method (also in docs/spatial.md, "Settling"):
 * **Contact:** each wheel is a disc of radius r in its (steered) plane; its clearance is the
   smallest height of a rim point above the ground, min over the rim of z - h(x, y) (sampled
   every 5 degrees, then refined below 1e-11 rad about the lowest sample, the six wheels at once).
-  It is zero exactly when
-  the rim touches the ground without entering it, on smooth ground as at a step's edge.
+  It is zero exactly when the rim touches the ground without entering it, on smooth ground as at
+  a step's edge.
 * **Step 1, every wheel down:** the six clearances are driven to zero together (a bounded
   least-squares root, the bounds being the joint limits: the differential angle within
   ``joint_limits.rocker_rad``, each bogie within ``joint_limits.bogie_rad``). A root within the
@@ -34,7 +34,7 @@ from scipy.optimize import least_squares, minimize
 from ...errors import PoseError
 from .kinematics3d import WHEELS3D, Frames3D, Joints3D, forward_kinematics, matrix_rpy, rpy_matrix
 from .params3d import Rover3DParams
-from .terrain25d import Terrain25D
+from .terrain25d import Terrain25D, normal_from_gradient
 
 CONTACT_TOL_M = 1e-6
 """A wheel whose rim clearance is below this touches the ground (m), as in the planar settle."""
@@ -87,8 +87,9 @@ def rim_contacts(terrain: Terrain25D, centers: np.ndarray, R_wheels: np.ndarray,
         best_v = np.where(better, v[rows, j], best_v)
         half *= 2.0 / (_RIM_REFINE - 1)
     points = rim(best_t[:, None])[:, 0, :]
-    return [RimContact(clearance_m=float(p[2] - terrain.height(p[0], p[1])), point=p,
-                       normal=np.asarray(terrain.normal(p[0], p[1]))) for p in points]
+    h, hx, hy = terrain.evaluate(points[:, 0], points[:, 1])  # the heights and normals in one query
+    normals = normal_from_gradient(hx, hy)
+    return [RimContact(clearance_m=float(p[2] - h[i]), point=p, normal=normals[i]) for i, p in enumerate(points)]
 
 
 def rim_contact(terrain: Terrain25D, center: np.ndarray, R_wheel: np.ndarray, radius_m: float) -> RimContact:
