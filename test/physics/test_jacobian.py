@@ -18,6 +18,8 @@ from rocker_bogie_sim.physics.rover_model import build_model, terrain_contact_fu
 from rocker_bogie_sim.physics.simulate import start_state
 from rocker_bogie_sim.physics.terrain import step
 
+from .central import central_column
+
 PARAMS = load_params()
 FUNCS = {"sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tanh": math.tanh, "exp": math.exp,
          "atan2": math.atan2, "fabs": abs, "fmax": max, "fmin": min, "when": lambda c, a: a if c > 0.0 else 0.0}
@@ -67,12 +69,7 @@ def test_every_column_matches_central_differences():
         jac(0.0, x, u, J)
         for s in wrt:
             j = c.states.index(s)
-            h = 1e-5 * max(abs(x[j]), 1e-2)
-            xp, xm = x.copy(), x.copy()
-            xp[j] += h
-            xm[j] -= h
-            fp, fm = c.derivative(0.0, xp, u), c.derivative(0.0, xm, u)
-            fd = (fp - fm) / (2 * h)
+            fp, fm, fd, h = central_column(c, x, u, j, 1e-5)
             # relative, with the central difference's rounding (that of f_i over 2 h, the sums of the
             # equations losing up to 1e3 of the last bit) allowed
             bound = 1e-4 * np.abs(fd) + 1e3 * np.finfo(float).eps * (np.abs(fp) + np.abs(fm)) / (2 * h) + 1e-12

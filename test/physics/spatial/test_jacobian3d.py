@@ -17,6 +17,8 @@ from rocker_bogie_sim.physics.spatial.run3d import inputs3d, start_state3d
 from rocker_bogie_sim.physics.spatial.section25d import section_contact_function
 from rocker_bogie_sim.physics.spatial.terrain25d import parse_terrain25d
 
+from ..central import central_column
+
 PARAMS = load_params3d()
 ROCK = "flat+rock:x=0.35,y=0.25,height=0.03,radius=0.25"
 
@@ -40,12 +42,7 @@ def _assert_central_differences(c: CompiledModel, J: np.ndarray, x: np.ndarray, 
     """Every column of J against a central difference of the Python right-hand side."""
     worst = 0.0
     for j in range(len(x)):
-        h = 1e-6 * max(abs(x[j]), 1e-2)
-        xp, xm = x.copy(), x.copy()
-        xp[j] += h
-        xm[j] -= h
-        fp, fm = c.derivative(0.0, xp, u), c.derivative(0.0, xm, u)
-        fd = (fp - fm) / (2 * h)
+        fp, fm, fd, h = central_column(c, x, u, j, 1e-6)
         # the central difference's truncation and rounding, and the forward differences inside the terrain
         # queries (a relative step of 1.5e-8)
         bound = 2e-4 * np.abs(fd) + 1e4 * np.finfo(float).eps * (np.abs(fp) + np.abs(fm)) / (2 * h) \
